@@ -1,0 +1,1 @@
+"""Control laws, planners and learners that sit on top of pinbiped."""

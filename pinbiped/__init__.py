@@ -1,0 +1,20 @@
+"""pinbiped: biped walking gaits on Pinocchio: URDF robots, impacts, hybrid simulation, analysis."""
+
+from .controller import Controller, Phase
+from .errors import PinbipedError
+from .robot import Biped, bundled_robots
+from .simulate import simulate, simulate_batch
+from .trajectory import Event, Trajectory
+
+__version__ = "0.1.0"
+__all__ = [
+    "Biped",
+    "Controller",
+    "Event",
+    "Phase",
+    "PinbipedError",
+    "Trajectory",
+    "bundled_robots",
+    "simulate",
+    "simulate_batch",
+]

@@ -1,0 +1,94 @@
+"""Touchdown: the inelastic, no-slip impulse at the touching contact, on the extended model.
+
+The KKT system [[M, -J^T], [J, 0]] [v+, Λ] = [M v-, 0] is solved with Pinocchio's CRBA and the
+touching frame's translational Jacobian (x, z rows); it also serves robots whose extended mass
+matrix is singular (a point-mass rimless wheel). ``pinocchio.impulseDynamics`` is its test.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .robot import Biped
+
+LIFTOFF_TOL = 1e-9  # [m/s] the old stance point may not move into the ground faster than this
+
+
+@dataclass(frozen=True)
+class ImpactResult:
+    """Outcome of one touchdown.
+
+    q_post, v_post: state in the model pinned at the new contact [rad], [rad/s].
+    v_ext_pre, v_ext_post: extended-model velocities before/after ([x_c, z_c] rates first) [m/s, rad/s].
+    impulse: ground impulse on the robot at the new contact, world (x, z) [N s].
+    energy_lost: kinetic energy lost [J] (>= 0). liftoff_velocity: vertical velocity of the old
+    stance point after the impact [m/s]. step_vector: new contact relative to the old, (x, z) [m].
+    valid: the old stance lifts off and the impulse pushes; otherwise ``reason`` says why.
+    """
+
+    contact_post: int
+    q_post: np.ndarray
+    v_post: np.ndarray
+    v_ext_pre: np.ndarray
+    v_ext_post: np.ndarray
+    impulse: np.ndarray
+    energy_lost: float
+    liftoff_velocity: float
+    step_vector: np.ndarray
+    valid: bool
+    reason: str = ""
+
+    def friction_ratio(self) -> float:
+        """|Λx / Λz| of the impulse (compare with a friction coefficient)."""
+        return abs(self.impulse[0] / self.impulse[1]) if self.impulse[1] != 0 else float("inf")
+
+
+def extended_state(q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Extended-model state of a pinned state: the contact at the origin, at rest."""
+    return np.concatenate([[0.0, 0.0], q]), np.concatenate([[0.0, 0.0], v])
+
+
+def impact(biped: Biped, contact: int, contact_new: int, q: np.ndarray, v: np.ndarray) -> ImpactResult:
+    """Apply touchdown of ``contact_new`` while pinned at ``contact`` with pre-impact state (q, v)."""
+    cm = biped.contacts[contact]
+    model, data = cm.ext_model, cm.ext_data
+    qe, ve = extended_state(q, v)
+    M = pin.crba(model, data, qe)
+    M = np.triu(M) + np.triu(M, 1).T
+    pin.computeJointJacobians(model, data, qe)
+    pin.updateFramePlacements(model, data)
+    new_name = biped.spec.contacts[contact_new]
+    fid_new = cm.ext_frame[new_name]
+    J = pin.getFrameJacobian(model, data, fid_new, pin.LOCAL_WORLD_ALIGNED)[[0, 2], :]
+    n = model.nv
+    K = np.zeros((n + 2, n + 2))
+    K[:n, :n] = M
+    K[:n, n:] = -J.T
+    K[n:, :n] = J
+    sol = np.linalg.solve(K, np.concatenate([M @ ve, np.zeros(2)]))
+    ve_post, impulse = sol[:n], sol[n:]
+    lost = 0.5 * float(ve @ M @ ve - ve_post @ M @ ve_post)
+    liftoff = float(ve_post[1])  # the extended root translation is the old contact point
+    p_new = data.oMf[fid_new].translation
+    reasons = []
+    if liftoff < -LIFTOFF_TOL:
+        reasons.append(f"old stance point would move into the ground ({liftoff:.3g} m/s)")
+    if impulse[1] <= 0:
+        reasons.append(f"impulse pulls the foot down (Λz = {impulse[1]:.3g} N s)")
+    q_post, v_post = biped.relabel(contact, contact_new, q, ve_post[2:])
+    return ImpactResult(
+        contact_new,
+        q_post,
+        v_post,
+        ve,
+        ve_post,
+        impulse,
+        lost,
+        liftoff,
+        np.array([p_new[0], p_new[2]]),
+        not reasons,
+        "; ".join(reasons),
+    )

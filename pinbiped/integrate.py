@@ -1,0 +1,105 @@
+"""Explicit Runge-Kutta steps for a batch of states (columns), each column with its own step size.
+
+Two methods: classic fixed-step RK4 and Dormand-Prince 8(5,3) with error control (the tableau of
+``scipy.integrate.DOP853``). A step from (t, X) with sizes h (one per column) is a few array
+operations per stage; the caller's ``f(t, X)`` is the only other work.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import DOP853
+
+from .errors import PinbipedError
+
+
+@dataclass(frozen=True)
+class Method:
+    """A Butcher tableau. A, b, c: coefficients; e5, e3: DOP853 error weights (None: fixed step).
+
+    order: the order of the propagated solution.
+    """
+
+    name: str
+    A: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    order: int
+    e5: np.ndarray | None = None
+    e3: np.ndarray | None = None
+
+    @property
+    def adaptive(self) -> bool:
+        return self.e5 is not None
+
+
+RK4 = Method(
+    "rk4",
+    A=np.array([[0, 0, 0, 0], [0.5, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1.0, 0]]),
+    b=np.array([1 / 6, 1 / 3, 1 / 3, 1 / 6]),
+    c=np.array([0, 0.5, 0.5, 1.0]),
+    order=4,
+)
+ADAPTIVE = Method(
+    "adaptive",
+    A=np.asarray(DOP853.A, dtype=float),
+    b=np.asarray(DOP853.B, dtype=float),
+    c=np.asarray(DOP853.C, dtype=float),
+    order=8,
+    e5=np.asarray(DOP853.E5, dtype=float),
+    e3=np.asarray(DOP853.E3, dtype=float),
+)
+METHODS = {m.name: m for m in (RK4, ADAPTIVE)}
+
+
+def method(name: str) -> Method:
+    """The integration method of that name: 'rk4' or 'adaptive'."""
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise PinbipedError(f"unknown integrator '{name}'; choose one of {sorted(METHODS)}") from None
+
+
+def rk_step(m: Method, f, t: np.ndarray, X: np.ndarray, h: np.ndarray, k0: np.ndarray | None = None):
+    """One step of method ``m`` for every column of X with step sizes h (B,).
+
+    ``f(t, X, out)`` writes dX/dt into ``out``. Returns (X_new, K): the stages, shape (s, 2n, B);
+    for the adaptive method an extra last stage holds f at X_new (the next step's first stage).
+    """
+    s = m.b.size
+    K = np.empty((s + 1 if m.adaptive else s,) + X.shape)
+    flat = K.reshape(K.shape[0], -1)
+    if k0 is None:
+        f(t, X, K[0])
+    else:
+        K[0] = k0
+    A, c = m.A, m.c
+    for i in range(1, s):
+        f(t + c[i] * h, X + (A[i, :i] @ flat[:i]).reshape(X.shape) * h, K[i])
+    X_new = X + (m.b @ flat[:s]).reshape(X.shape) * h
+    if m.adaptive:
+        f(t + h, X_new, K[s])
+    return X_new, K
+
+
+def error_norm(m: Method, K: np.ndarray, h: np.ndarray, X: np.ndarray, X_new: np.ndarray, rtol: float, atol: float):
+    """DOP853's scaled error estimate per column (accept the step where it is <= 1)."""
+    scale = atol + rtol * np.maximum(np.abs(X), np.abs(X_new))
+    flat = K.reshape(K.shape[0], -1)
+    err5 = (m.e5 @ flat).reshape(X.shape) / scale
+    err3 = (m.e3 @ flat).reshape(X.shape) / scale
+    e5 = np.sum(err5 * err5, axis=0)
+    e3 = np.sum(err3 * err3, axis=0)
+    denom = e5 + 0.01 * e3
+    with np.errstate(invalid="ignore", divide="ignore"):
+        norm = np.abs(h) * e5 / np.sqrt(denom * X.shape[0])
+    return np.where(denom > 0, norm, 0.0)
+
+
+def next_step_size(h: np.ndarray, err: np.ndarray, order: int) -> np.ndarray:
+    """Standard step-size update from the error norm (safety 0.9, growth within [0.2, 10])."""
+    with np.errstate(divide="ignore"):
+        factor = np.where(err == 0, 10.0, 0.9 * err ** (-1.0 / order))
+    return h * np.clip(factor, 0.2, 10.0)

@@ -1,0 +1,371 @@
+"""``Biped``: a URDF and its spec turned into Pinocchio models pinned at each contact.
+
+For every contact c the URDF is re-rooted at c (``reroot``) and loaded twice: the pinned model (a
+revolute "ankle" about y at the contact, single support: ABA/CRBA) and the extended model (the
+same with the contact freed by a prismatic x, z pair, for impulses). Relabelling from the model
+pinned at c to the one pinned at c' is derived from link pitches, which are affine in q.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import PinbipedError
+from .planar import PlanarPoints, check_planar, fit_affine_angles, pitch, wrap
+from .reroot import check_tree, load_urdf, reroot
+from .spec import RobotSpec, load_spec
+
+ANKLE = "root_joint"  # Pinocchio's name for the joint added at the contact
+
+
+def bundled_robots() -> list[str]:
+    """Names of the robots shipped in pinbiped's ``urdf/`` folder."""
+    folder = resources.files("pinbiped.urdf")
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".urdf"))
+
+
+def _resolve(robot: str) -> tuple[Path, Path]:
+    """(urdf path, spec path) for a bundled name or a URDF path (spec beside it, same stem)."""
+    path = Path(robot)
+    if path.suffix == ".urdf" or path.exists():
+        if not path.exists():
+            raise PinbipedError(f"URDF not found: {robot}")
+        return path, path.with_suffix(".toml")
+    if robot in bundled_robots():
+        folder = resources.files("pinbiped.urdf")
+        return Path(str(folder / f"{robot}.urdf")), Path(str(folder / f"{robot}.toml"))
+    raise PinbipedError(f"unknown robot '{robot}'; bundled robots: {', '.join(bundled_robots())}, or give a .urdf path")
+
+
+def _gravity(g: float, slope: float) -> np.ndarray:
+    """Gravity for a ground sloping down toward +x by ``slope`` [rad]; the ground stays z = 0."""
+    return np.array([g * math.sin(slope), 0.0, -g * math.cos(slope)])
+
+
+def _check_inertials(urdf) -> None:
+    for link in urdf.robot.links:
+        inertial = link.inertial
+        if inertial is None:
+            continue
+        mass = inertial.mass
+        if mass is None or not math.isfinite(mass) or mass < 0:
+            raise PinbipedError(f"link '{link.name}': mass must be a finite non-negative number, got {mass}")
+        inertia = np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)), dtype=float)
+        if not np.all(np.isfinite(inertia)):
+            raise PinbipedError(f"link '{link.name}': inertia has a non-finite entry")
+        if np.linalg.eigvalsh((inertia + inertia.T) / 2).min() < -1e-12:
+            raise PinbipedError(f"link '{link.name}': inertia matrix is not positive semi-definite")
+    total = sum(link.inertial.mass for link in urdf.robot.links if link.inertial is not None)
+    if total <= 0:
+        raise PinbipedError(f"URDF '{urdf.robot.name}': total mass is {total}; a robot needs mass")
+
+
+@dataclass(frozen=True)
+class ContactModel:
+    """Everything pinned at one contact c.
+
+    model/data: fixed-base model rooted at c (nq = nv, first joint the ankle). ext_model/ext_data:
+    the same with c freed (q_ext = [x_c, z_c, q]). link_P, link_c: link pitches = link_P q + link_c
+    [rad], links in ``Biped.links`` order. joint_D: joint angles from link pitches (q = D pitches + d).
+    view_P, view_c: paper angles = view_P q + view_c. actuated: torque mask (nv,).
+    points: planar kinematics of the other contacts and the fall frame. dyn_class: index of the
+    dynamically identical pinned model used for batched ABA.
+    """
+
+    name: str
+    index: int
+    model: pin.Model
+    data: pin.Data
+    ext_model: pin.Model
+    ext_data: pin.Data
+    link_P: np.ndarray
+    link_c: np.ndarray
+    joint_D: np.ndarray
+    view_P: np.ndarray
+    view_c: np.ndarray
+    actuated: np.ndarray
+    others: tuple[int, ...]
+    points: PlanarPoints
+    ext_frame: dict[str, int]
+    dyn_class: int = 0
+
+
+@dataclass(frozen=True)
+class Biped:
+    """A planar biped (or rimless wheel) ready to simulate; build it with ``Biped.from_urdf``.
+
+    contacts: one ContactModel per contact frame. slope [rad], gravity [m/s^2] magnitude.
+    links: URDF link names (order of the pitch rows). pools: one ``pinocchio.ModelPool`` per dynamics
+    class. mass: total mass [kg].
+    """
+
+    name: str
+    spec: RobotSpec
+    urdf_path: str
+    contacts: tuple[ContactModel, ...]
+    links: tuple[str, ...]
+    slope: float
+    gravity: float
+    pools: tuple = field(repr=False, default=())
+    mass: float = 0.0
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_urdf(
+        cls,
+        robot: str | Path,
+        spec: str | Path | RobotSpec | None = None,
+        slope: float | None = None,
+        gravity: float | None = None,
+    ) -> Biped:
+        """Load a bundled robot by name, or a URDF path with its spec (default: same stem, .toml)."""
+        urdf_path, spec_path = _resolve(str(robot))
+        if spec is None:
+            spec = load_spec(spec_path)
+        elif not isinstance(spec, RobotSpec):
+            spec = load_spec(spec)
+        urdf = load_urdf(str(urdf_path))
+        check_tree(urdf.robot)
+        _check_inertials(urdf)
+        return cls._build(urdf, spec, str(urdf_path), spec.slope if slope is None else slope, gravity or spec.gravity)
+
+    def with_slope(self, slope: float) -> Biped:
+        """The same robot on another slope [rad]."""
+        return self._build(load_urdf(self.urdf_path), self.spec, self.urdf_path, slope, self.gravity)
+
+    @classmethod
+    def _build(cls, urdf, spec: RobotSpec, urdf_path: str, slope: float, g: float) -> Biped:
+        if not math.isfinite(slope):
+            raise PinbipedError(f"slope must be a finite number of radians, got {slope}")
+        link_names = tuple(link.name for link in urdf.robot.links)
+        joints = {j.name: j for j in urdf.robot.joints}
+        for c in spec.contacts:
+            if c not in link_names:
+                raise PinbipedError(f"contact frame '{c}' is not a link of {urdf_path}; links: {', '.join(link_names)}")
+        for a in spec.actuated:
+            if a not in joints or joints[a].type == "fixed":
+                movable = [n for n, j in joints.items() if j.type != "fixed"]
+                raise PinbipedError(f"actuated joint '{a}' is not a movable joint of {urdf_path}; joints: {movable}")
+        if spec.guard.fall_frame is not None and spec.guard.fall_frame not in link_names:
+            raise PinbipedError(f"guard.fall_frame '{spec.guard.fall_frame}' is not a link; links: {', '.join(link_names)}")
+        if spec.reduction:
+            raise PinbipedError("spec [reduction] (locking joints of a 3D robot) is not supported yet")
+        gvec = _gravity(g, slope)
+        contacts = []
+        for index, cname in enumerate(spec.contacts):
+            contacts.append(cls._contact_model(urdf, spec, urdf_path, cname, index, link_names, gvec))
+        contacts = _dynamics_classes(contacts)
+        pools = []
+        for cm in contacts:
+            if cm.dyn_class == len(pools):
+                pools.append(pin.ModelPool(cm.model, 1))
+        mass = float(sum(i.mass for i in contacts[0].model.inertias))
+        return cls(spec.name, spec, urdf_path, tuple(contacts), link_names, slope, g, tuple(pools), mass)
+
+    @staticmethod
+    def _contact_model(urdf, spec, urdf_path, cname, index, link_names, gvec) -> ContactModel:
+        xml, shift = reroot(urdf, cname)
+        where = f"{urdf_path} pinned at '{cname}'"
+        try:
+            model = pin.buildModelFromXML(xml, pin.JointModelRY())
+            root = pin.JointModelComposite(pin.JointModelPX())
+            root.addJoint(pin.JointModelPZ())
+            root.addJoint(pin.JointModelRY())
+            ext = pin.buildModelFromXML(xml, root)
+        except Exception as exc:
+            raise PinbipedError(f"{where}: Pinocchio could not load it ({exc})".splitlines()[0]) from None
+        for m in (model, ext):
+            for lname, F in shift.items():  # put the original link frames back
+                fid = m.getFrameId(lname, pin.BODY)
+                frame = m.frames[fid]
+                frame.placement = frame.placement * pin.SE3(F).inverse()
+                m.frames[fid] = frame
+            m.gravity = pin.Motion(gvec, np.zeros(3))
+        check_planar(model, where)
+        if model.nq != model.nv:
+            raise PinbipedError(f"{where}: nq != nv; only revolute joints are supported")
+        data = model.createData()
+        frame_id = {}
+        for name in link_names:
+            frame_id[name] = model.getFrameId(name, pin.BODY)
+
+        def fid(name: str) -> int:
+            if name in frame_id:
+                return frame_id[name]
+            if model.existFrame(name):
+                return model.getFrameId(name)
+            raise PinbipedError(f"{where}: frame '{name}' does not exist")
+
+        def link_pitches(q):
+            pin.framesForwardKinematics(model, data, q)
+            return [pitch(data.oMf[frame_id[n]].rotation) for n in link_names]
+
+        link_P, link_c = fit_affine_angles(model, link_pitches, where)
+        # joint angle = pitch(child link) - pitch(parent link) - offset; the ankle's parent is the ground
+        D = np.zeros((model.nq, len(link_names)))
+        link_of_joint = {}
+        for k, name in enumerate(link_names):
+            link_of_joint.setdefault(model.frames[frame_id[name]].parentJoint, k)
+        for j in range(1, model.njoints):
+            D[model.idx_qs[j], link_of_joint[j]] += 1.0
+            if model.parents[j] > 0:
+                D[model.idx_qs[j], link_of_joint[model.parents[j]]] -= 1.0
+
+        segments = _view_segments(spec, cname, model)
+
+        def view_angles(q):
+            pin.framesForwardKinematics(model, data, q)
+            out = []
+            for a, b in segments:
+                d = data.oMf[fid(b)].translation - data.oMf[fid(a)].translation
+                out.append(math.atan2(d[0], d[2]))
+            return out
+
+        if segments:
+            view_P, view_c = fit_affine_angles(model, view_angles, f"{where} view")
+        else:
+            view_P, view_c = np.eye(model.nq), np.zeros(model.nq)
+        actuated = np.zeros(model.nv)
+        for j in range(1, model.njoints):
+            name = model.names[j]
+            if (name == ANKLE and spec.ankle_actuated) or name in spec.actuated:
+                actuated[model.idx_vs[j]] = 1.0
+        others = tuple(i for i, c in enumerate(spec.contacts) if c != cname)
+        point_frames = [frame_id[spec.contacts[i]] for i in others]
+        if spec.guard.fall_frame is not None:
+            point_frames.append(frame_id[spec.guard.fall_frame])
+        points = PlanarPoints(model, point_frames, where)
+        ext_frame = {name: ext.getFrameId(name, pin.BODY) for name in link_names}
+        return ContactModel(
+            cname,
+            index,
+            model,
+            data,
+            ext,
+            ext.createData(),
+            link_P,
+            link_c,
+            D,
+            view_P,
+            view_c,
+            actuated,
+            others,
+            points,
+            ext_frame,
+        )
+
+    # ------------------------------------------------------------------ coordinates
+    def contact_index(self, name: str) -> int:
+        """Index of a contact frame by name."""
+        for cm in self.contacts:
+            if cm.name == name:
+                return cm.index
+        raise PinbipedError(f"'{name}' is not a contact of {self.name}; contacts: {list(self.spec.contacts)}")
+
+    @property
+    def nq(self) -> int:
+        """Joint coordinates of a pinned model (the ankle first)."""
+        return self.contacts[0].model.nq
+
+    def relabel(self, c_from: int, c_to: int, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) of the model pinned at ``c_from`` expressed in the model pinned at ``c_to``."""
+        a, b = self.contacts[c_from], self.contacts[c_to]
+        pitches = a.link_P @ q + a.link_c
+        q_new = wrap(b.joint_D @ (pitches - b.link_c))
+        return q_new, b.joint_D @ (a.link_P @ v)
+
+    def to_view(self, contact: int, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Paper coordinates [angles, rates] of a pinned state (works on columns too)."""
+        cm = self.contacts[contact]
+        c = cm.view_c if np.ndim(q) == 1 else cm.view_c[:, None]
+        return np.concatenate([cm.view_P @ q + c, cm.view_P @ v])
+
+    def from_view(self, contact: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pinned (q, v) from paper coordinates [angles, rates]."""
+        cm = self.contacts[contact]
+        n = cm.view_P.shape[0]
+        x = np.asarray(x, dtype=float)
+        if x.shape != (2 * n,):
+            names = list(self.spec.view_names) or [f"q{i}" for i in range(n)]
+            raise PinbipedError(f"state of {self.name} needs {2 * n} numbers ({names} and their rates), got {x.size}")
+        if not np.all(np.isfinite(x)):
+            raise PinbipedError(f"state has a non-finite entry: {x.tolist()}")
+        if n != self.nq:
+            raise PinbipedError(f"the view of {self.name} has {n} angles for {self.nq} joints; it is not invertible")
+        Pinv = np.linalg.inv(cm.view_P)
+        return Pinv @ (x[:n] - cm.view_c), Pinv @ x[n:]
+
+    @property
+    def view_names(self) -> list[str]:
+        """Names of the paper coordinates (angles), then their rates."""
+        names = list(self.spec.view_names) or [f"q{i}" for i in range(self.nq)]
+        return names + [f"d{n}" for n in names]
+
+    def default_state(self) -> tuple[int, np.ndarray]:
+        """(contact index, paper-coordinate state) from the spec's [initial] table."""
+        c = self.contact_index(self.spec.initial_contact or self.spec.contacts[0])
+        if self.spec.x0 is None:
+            return c, np.zeros(2 * self.nq)
+        return c, np.asarray(self.spec.x0, dtype=float)
+
+    def describe(self) -> dict:
+        """A summary for people and for ``--json``."""
+        cm = self.contacts[0]
+        return {
+            "name": self.name,
+            "urdf": self.urdf_path,
+            "dof_pinned": cm.model.nq,
+            "mass": self.mass,
+            "contacts": list(self.spec.contacts),
+            "actuated": [cm.model.names[j] for j in range(1, cm.model.njoints) if cm.actuated[cm.model.idx_vs[j]]],
+            "view": self.view_names,
+            "dynamics_classes": len(self.pools),
+            "slope": self.slope,
+        }
+
+
+def _view_segments(spec: RobotSpec, cname: str, model: pin.Model) -> tuple[tuple[str, str], ...]:
+    if cname in spec.view_segments:
+        return spec.view_segments[cname]
+    twin = spec.mirrored(cname)
+    if twin in spec.view_segments:
+        return tuple((spec.mirrored(a), spec.mirrored(b)) for a, b in spec.view_segments[twin])
+    if spec.view_names:
+        raise PinbipedError(f"spec [view] gives no segments for contact '{cname}' (nor for its mirror)")
+    return ()
+
+
+def _dynamics_classes(contacts: list[ContactModel]) -> list[ContactModel]:
+    """Group pinned models that are dynamically identical (same M(q), gravity, actuation)."""
+    rng = np.random.default_rng(1)
+    reps: list[ContactModel] = []
+    out = []
+    for cm in contacts:
+        cls = None
+        for k, rep in enumerate(reps):
+            if rep.model.nq != cm.model.nq or not np.array_equal(rep.actuated, cm.actuated):
+                continue
+            same = True
+            for _ in range(3):
+                q = rng.uniform(-1, 1, cm.model.nq)
+                v = rng.uniform(-1, 1, cm.model.nv)
+                t = rng.uniform(-1, 1, cm.model.nv)
+                a1 = pin.aba(rep.model, rep.data, q, v, t)
+                a2 = pin.aba(cm.model, cm.data, q, v, t)
+                if not np.allclose(a1, a2, rtol=1e-12, atol=1e-12):
+                    same = False
+                    break
+            if same:
+                cls = k
+                break
+        if cls is None:
+            cls = len(reps)
+            reps.append(cm)
+        out.append(replace(cm, dyn_class=cls))
+    return out

@@ -1,0 +1,145 @@
+"""The ``Trajectory`` record of one simulated walk: samples, touchdown events, status; .npz save/load."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from .errors import PinbipedError
+
+
+@dataclass(frozen=True)
+class Event:
+    """One touchdown.
+
+    t: time [s]; step: index of the step it ends (0 = first); contact_pre/contact_post: stance
+    contact indices before/after. q_pre, v_pre (old pinned model), q_post, v_post (new pinned
+    model) [rad], [rad/s]; x_pre, x_post: the same in paper coordinates. impulse: ground impulse
+    (x, z) [N s]; energy_lost [J]; liftoff_velocity: old stance point's vertical velocity after [m/s];
+    step_length: new contact's x ahead of the old [m]; stance_x: world x of the new contact [m].
+    """
+
+    t: float
+    step: int
+    contact_pre: int
+    contact_post: int
+    q_pre: np.ndarray
+    v_pre: np.ndarray
+    q_post: np.ndarray
+    v_post: np.ndarray
+    x_pre: np.ndarray
+    x_post: np.ndarray
+    impulse: np.ndarray
+    energy_lost: float
+    liftoff_velocity: float
+    step_length: float
+    stance_x: float
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A walk. Arrays have one row per sample: t [s]; q [rad], v [rad/s], tau [N m] in the pinned
+    model of that sample's stance contact; contact: stance contact index; step: steps completed;
+    stance_x: world x of the stance contact [m]. At a touchdown there are two samples at the same t
+    (pre and post). status: 'ok', 'fell', 'invalid_impact' or 'error'; reason says why.
+    """
+
+    robot: str
+    slope: float
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    tau: np.ndarray
+    contact: np.ndarray
+    step: np.ndarray
+    stance_x: np.ndarray
+    events: tuple[Event, ...] = ()
+    status: str = "ok"
+    reason: str = ""
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def n_steps(self) -> int:
+        """Completed steps (touchdowns)."""
+        return len(self.events)
+
+    @property
+    def walked(self) -> bool:
+        """True when the run ended without a fall or an invalid impact."""
+        return self.status == "ok"
+
+    def steps_summary(self) -> list[dict]:
+        """One dict per completed step: t_impact, period, step_length, x_pre, x_post, energy_lost."""
+        out = []
+        t_prev = float(self.t[0]) if self.t.size else 0.0
+        for e in self.events:
+            out.append(
+                {
+                    "t_impact": e.t,
+                    "period": e.t - t_prev,
+                    "step_length": e.step_length,
+                    "x_pre": e.x_pre.tolist(),
+                    "x_post": e.x_post.tolist(),
+                    "energy_lost": e.energy_lost,
+                }
+            )
+            t_prev = e.t
+        return out
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | Path) -> Path:
+        """Write the trajectory to a .npz file (arrays, events, status and metadata)."""
+        path = Path(path)
+        arrays = {k: getattr(self, k) for k in ("t", "q", "v", "tau", "contact", "step", "stance_x")}
+        for f in fields(Event):
+            arrays[f"event_{f.name}"] = np.array([getattr(e, f.name) for e in self.events])
+        header = {
+            "robot": self.robot,
+            "slope": self.slope,
+            "status": self.status,
+            "reason": self.reason,
+            "meta": self.meta,
+            "n_events": len(self.events),
+            "format": "pinbiped-trajectory-1",
+        }
+        try:
+            np.savez_compressed(path, header=np.array(json.dumps(header)), **arrays)
+        except OSError as exc:
+            raise PinbipedError(f"cannot write {path}: {exc.strerror}") from None
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> Trajectory:
+        """Read a trajectory written by ``save``."""
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                header = json.loads(str(z["header"]))
+                arrays = {k: z[k] for k in z.files}
+        except FileNotFoundError:
+            raise PinbipedError(f"trajectory file not found: {path}") from None
+        except (OSError, ValueError, KeyError) as exc:
+            raise PinbipedError(f"{path}: not a pinbiped trajectory ({exc})") from None
+        events = []
+        for i in range(header["n_events"]):
+            kw = {}
+            for f in fields(Event):
+                val = arrays[f"event_{f.name}"][i]
+                kw[f.name] = val if isinstance(val, np.ndarray) else val.item()
+            events.append(Event(**kw))
+        return cls(
+            header["robot"],
+            header["slope"],
+            *(arrays[k] for k in ("t", "q", "v", "tau", "contact", "step", "stance_x")),
+            events=tuple(events),
+            status=header["status"],
+            reason=header["reason"],
+            meta=header["meta"],
+        )
+
+
+def event_dict(e: Event) -> dict:
+    """An event as plain JSON-able values."""
+    return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in asdict(e).items()}

@@ -1,0 +1,1 @@
+"""Bundled robot descriptions: ``NAME.urdf`` with its spec ``NAME.toml`` beside it."""
