@@ -12,7 +12,7 @@
   <link name="hip">
     <inertial><mass value="10.0"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>
   </link>
-  <joint name="hip" type="revolute">
+  <joint name="hip_joint" type="revolute">
     <parent link="left_leg"/><child link="right_leg"/>
     <axis xyz="0 1 0"/><limit lower="-3.14" upper="3.14" effort="100" velocity="100"/>
   </joint>
