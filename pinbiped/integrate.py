@@ -75,9 +75,11 @@ def rk_step(m: Method, f, t: np.ndarray, X: np.ndarray, h: np.ndarray, k0: np.nd
         f(t, X, K[0])
     else:
         K[0] = k0
-    A, c = m.A, m.c
+    A = m.A
+    ts = t + np.multiply.outer(m.c, h)
+    shape = X.shape
     for i in range(1, s):
-        f(t + c[i] * h, X + (A[i, :i] @ flat[:i]).reshape(X.shape) * h, K[i])
+        f(ts[i], X + (A[i, :i] @ flat[:i]).reshape(shape) * h, K[i])
     X_new = X + (m.b @ flat[:s]).reshape(X.shape) * h
     if m.adaptive:
         f(t + h, X_new, K[s])
@@ -99,7 +101,7 @@ def error_norm(m: Method, K: np.ndarray, h: np.ndarray, X: np.ndarray, X_new: np
 
 
 def next_step_size(h: np.ndarray, err: np.ndarray, order: int) -> np.ndarray:
-    """Standard step-size update from the error norm (safety 0.9, growth within [0.2, 10])."""
+    """Standard step-size update from the error norm (safety 0.9, growth within [0.2, 5])."""
     with np.errstate(divide="ignore"):
         factor = np.where(err == 0, 10.0, 0.9 * err ** (-1.0 / order))
-    return h * np.clip(factor, 0.2, 10.0)
+    return h * np.clip(factor, 0.2, 5.0)

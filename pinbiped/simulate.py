@@ -176,20 +176,26 @@ def simulate_batch(
             tau = tau[:, 0] * act[con[0]]
         samples[b].append((tb, xb[:n].copy(), xb[n:].copy(), tau, int(contact[b]), int(step[b]), float(stance_x[b])))
 
+    changed = [True]  # the active set, a contact, step or step start changed: rebuild the rhs
+
     def finish(b, st, why):
+        changed[0] = True
         active[b] = False
         status[b] = st
         reason[b] = why
 
     all_cols = np.arange(B)
-    _, Zprev, _ = heights(all_cols, X)
+    Xprev, Zprev, _ = heights(all_cols, X)
     for b in range(B):
         record_sample(b, 0.0, X[:, b])
 
     while active.any():
-        cols = np.flatnonzero(active)
+        if changed[0]:
+            cols_active = np.flatnonzero(active)
+            f_active = rhs(cols_active)
+            changed[0] = False
+        cols, f = cols_active, f_active
         hc = np.minimum(h[cols], t_max - t[cols])
-        f = rhs(cols)
         Xc, tc = X[:, cols], t[cols]
         k0 = None
         if m.adaptive and k0_ok[cols].all():
@@ -221,11 +227,15 @@ def simulate_batch(
         xs, zs, fallz = heights(cols, Xn)
         zp = Zprev[:, cols]
         cross = (zp > 0) & (zs <= 0)
-        # only a crossing that can be a touchdown (ahead) or a fall (behind) is located; scuffing is not
-        ahead = xs >= guard.min_step_length
-        if guard.behind == "fall":
-            ahead |= xs <= -guard.min_step_length
-        cross &= ahead
+        # only a crossing that can be a touchdown (ahead) or a fall (behind) is located, judged by
+        # the contact's x interpolated to the crossing; scuffing near the stance point is not
+        if cross.any():
+            xp = Xprev[:, cols]
+            x_cross = xp + (xs - xp) * zp / np.where(cross, zp - zs, 1.0)
+            ahead = x_cross >= 0.5 * guard.min_step_length
+            if guard.behind == "fall":
+                ahead |= x_cross <= -0.5 * guard.min_step_length
+            cross &= ahead
         hit = cross.any(axis=0)
         t_new = tc + hc
         X_acc = Xn.copy()
@@ -258,6 +268,7 @@ def simulate_batch(
                 X[:, b] = X_e[:, j]
                 t[b] = te
                 record_sample(b, te, X[:, b])
+                changed[0] = True
                 ev = _touchdown(biped, b, int(contact[b]), c_new, X[:, b], te, int(step[b]), stance_x[b])
                 if isinstance(ev, str):
                     finish(b, "invalid_impact", ev)
@@ -278,13 +289,13 @@ def simulate_batch(
                     finish(b, "ok", f"completed {steps} steps")
             cols_h = cols[hit]
             if cols_h.size:
-                _, zz, _ = heights(cols_h, X[:, cols_h])
-                Zprev[:, cols_h] = zz
+                xx, zz, _ = heights(cols_h, X[:, cols_h])
+                Xprev[:, cols_h], Zprev[:, cols_h] = xx, zz
         keep = ~hit & active[cols]
         cols_k = cols[keep]
         X[:, cols_k] = X_acc[:, keep]
         t[cols_k] = t_new[keep]
-        Zprev[:, cols_k] = zs[:, keep]
+        Xprev[:, cols_k], Zprev[:, cols_k] = xs[:, keep], zs[:, keep]
         if record:
             for b in cols_k:
                 record_sample(b, t[b], X[:, b])

@@ -32,9 +32,7 @@ def hao_impact(th_pre, dth_pre, m, mH, l, a, b):
     Phi_m = np.array([[-m * a * b + (mH * l**2 + 2 * m * a * l) * np.cos(t2 - t1), -m * a * b], [-m * a * b, 0.0]])
     t1p, t2p = t2, t1
     cp = np.cos(t1p - t2p)
-    Phi_p = np.array(
-        [[m * l * (l - b * cp) + m * a**2 + mH * l**2, m * b * (b - l * cp)], [-m * b * l * cp, m * b**2]]
-    )
+    Phi_p = np.array([[m * l * (l - b * cp) + m * a**2 + mH * l**2, m * b * (b - l * cp)], [-m * b * l * cp, m * b**2]])
     return np.linalg.solve(Phi_p, Phi_m @ dth_pre)
 
 

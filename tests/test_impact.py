@@ -42,7 +42,7 @@ def test_impact_loses_energy_and_conserves_momentum_about_touching_point(compass
             pin.framesForwardKinematics(model, data, qe)
             p = data.oMf[cm.ext_frame[b.spec.contacts[1]]].translation
 
-            def L_about(vel):
+            def L_about(vel, model=model, data=data, qe=qe, p=p):
                 pin.computeCentroidalMomentum(model, data, qe, vel)
                 h = data.hg
                 com = data.com[0]

@@ -1,0 +1,178 @@
+"""The ``pinbiped`` command. Every subcommand has ``--help``; ``--json`` prints one JSON object on
+stdout; bad input prints one line on stderr and exits with code 2."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+
+from .errors import PinbipedError
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        vals = [float(v) for v in text.replace(" ", "").split(",") if v != ""]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got '{text}'") from None
+    return vals
+
+
+def _load(args):
+    from .robot import Biped
+
+    return Biped.from_urdf(args.robot, slope=args.slope)
+
+
+def _print_json(obj) -> None:
+    def default(o):
+        if isinstance(o, np.ndarray):
+            return o.tolist()
+        if isinstance(o, np.generic):
+            return o.item()
+        raise TypeError(type(o).__name__)
+
+    json.dump(obj, sys.stdout, default=default, allow_nan=True)
+    sys.stdout.write("\n")
+
+
+def _table(rows: list[list], header: list[str]) -> str:
+    cells = [header] + [[f"{c:.6g}" if isinstance(c, float) else str(c) for c in r] for r in rows]
+    widths = [max(len(r[i]) for r in cells) for i in range(len(header))]
+    lines = ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in cells]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------- subcommands
+def cmd_robots(args) -> int:
+    from .robot import Biped, bundled_robots
+
+    rows = []
+    for name in bundled_robots():
+        d = Biped.from_urdf(name).describe()
+        rows.append({"name": name, "source": "bundled", "dof": d["dof_pinned"], "mass": d["mass"], "contacts": d["contacts"]})
+    if args.json:
+        _print_json({"robots": rows})
+    else:
+        print(
+            _table(
+                [[r["name"], r["source"], r["dof"], r["mass"], ", ".join(r["contacts"])] for r in rows],
+                ["robot", "source", "dof", "mass [kg]", "contacts"],
+            )
+        )
+    return 0
+
+
+def _simulate_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("robot", help="bundled robot name (see `pinbiped robots`) or a .urdf path with its .toml spec beside it")
+    p.add_argument("--slope", type=float, default=None, help="ground slope [rad], downhill toward +x (default: the spec's)")
+    p.add_argument("--x0", type=_floats, default=None, help="initial state in paper coordinates, comma-separated (default: the spec's)")
+    p.add_argument("--contact", default=None, help="initial stance contact frame (default: the spec's)")
+    p.add_argument("--integrator", choices=["adaptive", "rk4"], default="adaptive", help="DOP853 with error control, or fixed-step RK4")
+    p.add_argument("--dt", type=float, default=2e-3, help="RK4 step [s] (default 2e-3)")
+    p.add_argument("--rtol", type=float, default=1e-11, help="adaptive tolerance (relative and absolute, default 1e-11)")
+
+
+def cmd_simulate(args) -> int:
+    from .simulate import simulate
+
+    biped = _load(args)
+    tr = simulate(
+        biped,
+        None,
+        x0=args.x0,
+        contact=args.contact,
+        steps=args.steps,
+        t_max=args.t_max,
+        integrator=args.integrator,
+        dt=args.dt,
+        rtol=args.rtol,
+        atol=args.rtol,
+    )
+    if args.out:
+        tr.save(args.out)
+    steps = tr.steps_summary()
+    if args.json:
+        _print_json(
+            {
+                "robot": biped.name,
+                "slope": biped.slope,
+                "status": tr.status,
+                "reason": tr.reason,
+                "state_names": biped.view_names,
+                "steps": steps,
+                "out": args.out,
+            }
+        )
+    else:
+        print(f"{biped.name} on slope {biped.slope:g} rad, state {biped.view_names}")
+        print(
+            _table(
+                [
+                    [i + 1, s["t_impact"], s["period"], s["step_length"], s["energy_lost"], " ".join(f"{x:+.5f}" for x in s["x_post"])]
+                    for i, s in enumerate(steps)
+                ],
+                ["step", "t [s]", "period [s]", "length [m]", "lost [J]", "post-impact state"],
+            )
+        )
+        print(f"status: {tr.status} ({tr.reason})")
+        if args.out:
+            print(f"trajectory written to {args.out}")
+    return 0 if tr.status == "ok" else 1
+
+
+def cmd_demo(args) -> int:
+    from .robot import Biped
+    from .simulate import simulate
+
+    biped = Biped.from_urdf("compass")
+    tr = simulate(biped, None, steps=args.steps)
+    print(f"passive compass biped on slope {biped.slope} rad: {tr.n_steps} steps, status {tr.status}")
+    rows = [[i + 1, s["period"], s["step_length"], s["energy_lost"]] for i, s in enumerate(tr.steps_summary())]
+    print(_table(rows, ["step", "period [s]", "length [m]", "lost [J]"]))
+    return 0 if tr.status == "ok" else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="pinbiped", description="Biped walking gaits on Pinocchio.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("robots", help="list the robots pinbiped can load by name")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_robots)
+
+    p = sub.add_parser("simulate", help="simulate a walk and print one line per step")
+    _simulate_args(p)
+    p.add_argument("--steps", type=int, default=10, help="number of steps (default 10)")
+    p.add_argument("--t-max", type=float, default=math.inf, help="stop at this time [s]")
+    p.add_argument("--out", default=None, help="write the trajectory to FILE.npz")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("demo", help="the main job on bundled defaults")
+    p.add_argument("--steps", type=int, default=20, help="number of steps (default 20)")
+    p.set_defaults(func=cmd_demo)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except PinbipedError as exc:
+        print(f"pinbiped: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("pinbiped: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # output piped into `head` and the like
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
