@@ -125,6 +125,78 @@ def cmd_simulate(args) -> int:
     return 0 if tr.status == "ok" else 1
 
 
+CONTROLLERS = ("passive",)
+
+
+def _controller(name: str, biped, args):
+    """The controller of that name for this robot (the CLI is the one place that knows them)."""
+    if name == "passive":
+        return None
+    raise PinbipedError(f"unknown controller '{name}'; choose one of {list(CONTROLLERS)}")
+
+
+def analysis_report(biped, fp) -> dict:
+    """The JSON-able summary of a fixed point: gait, stability and energetics."""
+    from .metrics import step_metrics, summary
+
+    m = summary(step_metrics(biped, fp.trajectory))
+    has_ankle = bool(np.any(fp.trajectory.tau[:, 0] != 0))
+    return {
+        "robot": biped.name,
+        "slope": biped.slope,
+        "state_names": biped.view_names,
+        "fixed_point": fp.x.tolist(),
+        "cycle": fp.cycle,
+        "period": m["period"] * fp.cycle,
+        "step_length": m["step_length"],
+        "speed": m["speed"],
+        "multipliers": [[float(z.real), float(z.imag)] for z in fp.multipliers],
+        "max_abs_multiplier": float(np.abs(fp.multipliers).max()),
+        "stable": fp.stable,
+        "specific_resistance": m["specific_resistance"],
+        "cost_of_transport": m["cost_of_transport"],
+        "energy_lost_per_step": m["energy_lost"],
+        "loss_coefficient": m["loss_coefficient"],
+        "zmp_range": [m["zmp_min"], m["zmp_max"]] if has_ankle else None,
+        "normal_force_min": m["normal_force_min"],
+        "friction_ratio_max": m["friction_ratio_max"],
+        "newton_iterations": fp.iterations,
+        "residual": fp.residual,
+    }
+
+
+def cmd_analyze(args) -> int:
+    from .poincare import find_fixed_point
+
+    biped = _load(args)
+    ctrl = _controller(args.controller, biped, args)
+    fp = find_fixed_point(biped, ctrl, args.x0, contact=args.contact, cycle=args.cycle)
+    rep = analysis_report(biped, fp)
+    if args.json:
+        _print_json(rep)
+        return 0
+    print(
+        f"{biped.name}, controller {args.controller}, slope {biped.slope:g} rad: "
+        f"{'stable' if fp.stable else 'UNSTABLE'} {fp.cycle}-step gait"
+    )
+    rows = [[n, x] for n, x in zip(biped.view_names, fp.x)]
+    rows += [
+        ["period [s]", rep["period"]],
+        ["step length [m]", rep["step_length"]],
+        ["speed [m/s]", rep["speed"]],
+        ["max |multiplier|", rep["max_abs_multiplier"]],
+        ["specific resistance", rep["specific_resistance"]],
+        ["energy lost per step [J]", rep["energy_lost_per_step"]],
+        ["Newton iterations", fp.iterations],
+        ["residual", fp.residual],
+    ]
+    if rep["zmp_range"]:
+        rows.append(["ZMP range [m]", f"{rep['zmp_range'][0]:.4f} .. {rep['zmp_range'][1]:.4f}"])
+    print(_table(rows, ["quantity", "value"]))
+    print("multipliers: " + ", ".join(f"{z:.6g}" for z in fp.multipliers))
+    return 0
+
+
 def cmd_demo(args) -> int:
     from .robot import Biped
     from .simulate import simulate
@@ -153,15 +225,37 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_simulate)
 
+    p = sub.add_parser("analyze", help="find the periodic gait (fixed point), its stability and energetics")
+    _simulate_args(p)
+    p.add_argument("--controller", default="passive", help=f"control law: {', '.join(CONTROLLERS)} (default passive)")
+    p.add_argument("--cycle", type=int, default=1, help="steps per period (2 for an asymmetric biped)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_analyze)
+
     p = sub.add_parser("demo", help="the main job on bundled defaults")
     p.add_argument("--steps", type=int, default=20, help="number of steps (default 20)")
     p.set_defaults(func=cmd_demo)
     return parser
 
 
+def _join_negative_values(argv: list[str]) -> list[str]:
+    """Let ``--x0 -0.27,0.27,...`` work: argparse would take the leading minus for an option."""
+    out, i = [], 0
+    while i < len(argv):
+        a = argv[i]
+        nxt = argv[i + 1] if i + 1 < len(argv) else ""
+        if a.startswith("--") and "=" not in a and len(nxt) > 1 and nxt[0] == "-" and (nxt[1].isdigit() or nxt[1] == "."):
+            out.append(f"{a}={nxt}")
+            i += 2
+        else:
+            out.append(a)
+            i += 1
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_join_negative_values(sys.argv[1:] if argv is None else list(argv)))
     try:
         return args.func(args)
     except PinbipedError as exc:

@@ -15,8 +15,8 @@ def forward_dynamics(biped: Biped, dyn_class: np.ndarray | int, Q: np.ndarray, V
     ``dyn_class`` is the dynamics class of each column (one int when all columns share it): one
     ``pinocchio.abaInParallel`` call per class present.
     """
-    if isinstance(dyn_class, int):
-        pin.abaInParallel(1, biped.pools[dyn_class], Q, V, TAU, out)
+    if isinstance(dyn_class, int):  # (the in-place overload mishandles one-row batches: nq = 1)
+        out[:] = pin.abaInParallel(1, biped.pools[dyn_class], Q, V, TAU).reshape(out.shape)
         return
     for k in np.unique(dyn_class):
         cols = dyn_class == k

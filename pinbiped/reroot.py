@@ -14,6 +14,7 @@ import io
 
 import numpy as np
 import yourdfpy
+from lxml import etree
 
 from .errors import PinbipedError
 
@@ -22,6 +23,13 @@ _PLANAR_TOL = 1e-9
 
 def load_urdf(source: str, is_text: bool = False) -> yourdfpy.URDF:
     """Parse a URDF file (or its text) without loading meshes; errors as PinbipedError."""
+    where = "URDF text" if is_text else source
+    try:  # strict XML first: yourdfpy silently recovers from broken documents
+        etree.fromstring(source.encode() if is_text else open(source, "rb").read())
+    except FileNotFoundError:
+        raise PinbipedError(f"URDF not found: {source}") from None
+    except (etree.XMLSyntaxError, OSError) as exc:
+        raise PinbipedError(f"{where}: malformed XML ({exc})") from None
     try:
         if is_text:
             urdf = yourdfpy.URDF.load(io.StringIO(source), build_scene_graph=False, load_meshes=False)
@@ -29,8 +37,7 @@ def load_urdf(source: str, is_text: bool = False) -> yourdfpy.URDF:
             urdf = yourdfpy.URDF.load(source, build_scene_graph=False, load_meshes=False)
     except FileNotFoundError:
         raise PinbipedError(f"URDF not found: {source}") from None
-    except Exception as exc:  # lxml / yourdfpy raise many kinds
-        where = "URDF text" if is_text else source
+    except Exception as exc:  # yourdfpy raises many kinds
         raise PinbipedError(f"{where}: not a valid URDF ({type(exc).__name__}: {exc})".splitlines()[0]) from None
     return urdf
 

@@ -36,6 +36,7 @@ def simulate(
     dt: float = 2e-3,
     rtol: float = 1e-11,
     atol: float = 1e-11,
+    max_step: float = np.inf,
     record: bool = True,
 ) -> Trajectory:
     """Simulate one robot from ``x0`` (paper coordinates; default: the spec's) for ``steps`` steps
@@ -56,6 +57,7 @@ def simulate(
         dt=dt,
         rtol=rtol,
         atol=atol,
+        max_step=max_step,
         record=record,
     )[0]
 
@@ -72,13 +74,14 @@ def simulate_batch(
     dt: float = 2e-3,
     rtol: float = 1e-11,
     atol: float = 1e-11,
+    max_step: float = np.inf,
     record: bool = False,
     progress=None,
 ) -> list[Trajectory]:
     """Simulate many robots at once. X0: (B, 2 nq) initial states in paper coordinates; contacts:
     stance contact per robot (int or (B,)). With ``record=False`` a trajectory holds its first and
     last samples and every event (enough for return maps and sweeps). ``progress``: a tqdm-like
-    object updated with completed steps."""
+    object updated with completed steps. ``max_step`` caps the adaptive step [s] (denser records)."""
     m = method(integrator)
     ctrl = controller
     X0 = np.atleast_2d(np.asarray(X0, dtype=float))
@@ -103,7 +106,7 @@ def simulate_batch(
     t_start = np.zeros(B)
     step = np.zeros(B, dtype=int)
     stance_x = np.zeros(B)
-    h = np.full(B, dt if not m.adaptive else 1e-2)
+    h = np.full(B, dt if not m.adaptive else min(1e-2, max_step))
     K0 = np.zeros((2 * n, B))
     k0_ok = np.zeros(B, dtype=bool)
     active = np.ones(B, dtype=bool)
@@ -204,7 +207,7 @@ def simulate_batch(
         if m.adaptive:
             err = error_norm(m, K, hc, Xc, Xn, rtol, atol)
             acc = err <= 1.0
-            h[cols] = next_step_size(hc, err, m.order)
+            h[cols] = np.minimum(next_step_size(hc, err, m.order), max_step)
             K0[:, cols] = np.where(acc, K[-1], K[0])
             k0_ok[cols] = True
             if not acc.all():

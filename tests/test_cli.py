@@ -1,0 +1,88 @@
+import json
+import shutil
+import subprocess
+from importlib import resources
+from pathlib import Path
+
+import pytest
+
+from pinbiped.cli import main
+
+COMPASS = Path(str(resources.files("pinbiped.urdf") / "compass.urdf"))
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_simulate_json_has_the_promised_fields(capsys):
+    code, out, err = run(capsys, "simulate", "compass", "--steps", "3", "--json")
+    assert code == 0
+    doc = json.loads(out)
+    assert doc["status"] == "ok" and len(doc["steps"]) == 3
+    for step in doc["steps"]:
+        assert set(step) >= {"t_impact", "period", "step_length", "x_pre", "x_post", "energy_lost"}
+        assert step["energy_lost"] > 0 and 0.5 < step["period"] < 1.0
+        # post-impact angles are the pre-impact ones swapped (stance/swing relabelled)
+        assert step["x_post"][0] == pytest.approx(step["x_pre"][1], abs=1e-12)
+
+
+def test_simulate_writes_a_trajectory(capsys, tmp_path):
+    from pinbiped import Trajectory
+
+    out_file = tmp_path / "w.npz"
+    code, out, _ = run(capsys, "simulate", "compass", "--steps", "2", "--out", str(out_file), "--integrator", "rk4")
+    assert code == 0 and Trajectory.load(out_file).n_steps == 2
+
+
+def _write_variant(tmp_path, name, old, new, spec_edit=None):
+    urdf = COMPASS.read_text()
+    assert old in urdf
+    (tmp_path / f"{name}.urdf").write_text(urdf.replace(old, new, 1))
+    spec = COMPASS.with_suffix(".toml").read_text()
+    if spec_edit:
+        spec = spec.replace(*spec_edit)
+    (tmp_path / f"{name}.toml").write_text(spec)
+    return str(tmp_path / f"{name}.urdf")
+
+
+@pytest.mark.parametrize(
+    "case, old, new, spec_edit, message",
+    [
+        ("nomass", '<mass value="10.0"/>', '<mass value="-1.0"/>', None, "mass"),
+        ("axis", '<axis xyz="0 1 0"/>', '<axis xyz="1 0 0"/>', None, "sagittal"),
+        ("frame", "", "", ('contacts = ["left_foot", "right_foot"]', 'contacts = ["left_foot", "toe"]'), "toe"),
+        ("xml", "</robot>", "", None, "malformed XML"),
+    ],
+)
+def test_bad_robot_is_one_line_and_exit_2(capsys, tmp_path, case, old, new, spec_edit, message):
+    path = _write_variant(tmp_path, case, old or "<robot", new or "<robot", spec_edit)
+    code, out, err = run(capsys, "simulate", path, "--steps", "1")
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and message in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["simulate", "no_such_robot"], "unknown robot"),
+        (["simulate", "/nonexistent/robot.urdf"], "not found"),
+        (["simulate", "compass", "--x0", "nan,0,1,0"], "non-finite"),
+        (["simulate", "compass", "--x0", "0.1,0.2"], "needs 4 numbers"),
+    ],
+)
+def test_bad_arguments_exit_2(capsys, argv, message):
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and message in err and err.count("\n") == 1
+
+
+def test_console_script_runs():
+    exe = shutil.which("pinbiped")
+    assert exe, "the pinbiped console script is installed"
+    res = subprocess.run([exe, "robots", "--json"], capture_output=True, text=True, check=True)
+    names = {r["name"] for r in json.loads(res.stdout)["robots"]}
+    assert {"compass", "kneed_torso", "rimless_wheel"} <= names
+    res = subprocess.run([exe, "simulate", "nothing"], capture_output=True, text=True)
+    assert res.returncode == 2 and res.stderr.count("\n") == 1
