@@ -47,6 +47,45 @@ def _table(rows: list[list], header: list[str]) -> str:
     return "\n".join(lines)
 
 
+def _show(args, walks, title: str) -> None:
+    """Write ``--html FILE`` and/or serve ``--serve`` for a list of (biped, trajectory)."""
+    html, serve = getattr(args, "html", None), getattr(args, "serve", False)
+    if not html and not serve:
+        return
+    from .viz.scene import gait_scene, live_visualizer, recording_visualizer, write_html
+
+    opts = {"speed": args.speed, "strobe": args.strobe, "side_by_side": args.side_by_side, "ghost": args.ghost}
+    if html:
+        vis = recording_visualizer()
+        gait_scene(vis, walks, **opts)
+        path = write_html(vis, html, title)
+        print(f"viewer page written to {path} (open it in a browser: file://{path.resolve()})", file=sys.stderr)
+    if serve:
+        vis = live_visualizer()
+        gait_scene(vis, walks, **opts)
+        print(f"meshcat viewer at {vis.url()} ; Ctrl-C to stop", file=sys.stderr)
+        try:
+            import time
+
+            while True:
+                time.sleep(3600)
+        except KeyboardInterrupt:
+            pass
+        finally:
+            proc = getattr(vis.window, "server_proc", None)
+            if proc is not None:
+                proc.terminate()
+
+
+def _view_args(p: argparse.ArgumentParser, default_html: str | None = None) -> None:
+    p.add_argument("--html", default=default_html, metavar="FILE", help="write a self-contained HTML viewer page of the walk")
+    p.add_argument("--serve", action="store_true", help="start a meshcat server on localhost and keep it until Ctrl-C")
+    p.add_argument("--speed", type=float, default=1.0, help="animation speed (0.5 = half real time)")
+    p.add_argument("--strobe", type=int, default=0, help="also draw N still poses (a stick diagram)")
+    p.add_argument("--side-by-side", type=float, default=0.0, metavar="M", help="several walks: spacing [m] across (0: overlaid)")
+    p.add_argument("--ghost", action="store_true", help="several walks: draw all but the first half transparent")
+
+
 # ---------------------------------------------------------------------- subcommands
 def cmd_robots(args) -> int:
     from .robot import Biped, bundled_robots
@@ -95,6 +134,7 @@ def cmd_simulate(args) -> int:
     )
     if args.out:
         tr.save(args.out)
+    _show(args, [(biped, tr)], f"{biped.name} walk")
     steps = tr.steps_summary()
     if args.json:
         _print_json(
@@ -165,6 +205,28 @@ def analysis_report(biped, fp) -> dict:
     }
 
 
+def _repeat_cycle(biped, ctrl, fp, args):
+    """A few periods of the gait, for viewing."""
+    from .simulate import simulate
+
+    return simulate(biped, ctrl, fp.x, contact=fp.contact, steps=max(4, 2 * fp.cycle), max_step=0.02)
+
+
+def cmd_view(args) -> int:
+    from .robot import Biped
+    from .trajectory import Trajectory
+
+    walks = []
+    for f in args.trajectories:
+        tr = Trajectory.load(f)
+        urdf = args.robot or tr.meta.get("urdf") or tr.robot
+        walks.append((Biped.from_urdf(urdf, slope=tr.slope), tr))
+    if not args.html and not args.serve:
+        raise PinbipedError("say where to show it: --html FILE and/or --serve")
+    _show(args, walks, "pinbiped")
+    return 0
+
+
 def cmd_analyze(args) -> int:
     from .poincare import find_fixed_point
 
@@ -172,6 +234,7 @@ def cmd_analyze(args) -> int:
     ctrl = _controller(args.controller, biped, args)
     fp = find_fixed_point(biped, ctrl, args.x0, contact=args.contact, cycle=args.cycle)
     rep = analysis_report(biped, fp)
+    _show(args, [(biped, _repeat_cycle(biped, ctrl, fp, args))], f"{biped.name} periodic gait")
     if args.json:
         _print_json(rep)
         return 0
@@ -198,14 +261,26 @@ def cmd_analyze(args) -> int:
 
 
 def cmd_demo(args) -> int:
+    from pathlib import Path
+
+    from .poincare import find_fixed_point
     from .robot import Biped
     from .simulate import simulate
+    from .viz.plots import phase_portrait
 
     biped = Biped.from_urdf("compass")
-    tr = simulate(biped, None, steps=args.steps)
+    tr = simulate(biped, None, steps=args.steps, max_step=0.02)
     print(f"passive compass biped on slope {biped.slope} rad: {tr.n_steps} steps, status {tr.status}")
     rows = [[i + 1, s["period"], s["step_length"], s["energy_lost"]] for i, s in enumerate(tr.steps_summary())]
     print(_table(rows, ["step", "period [s]", "length [m]", "lost [J]"]))
+    fp = find_fixed_point(biped)
+    print("limit cycle (post-impact): " + ", ".join(f"{n} = {x:.6f}" for n, x in zip(biped.view_names, fp.x)))
+    print("Floquet multipliers: " + ", ".join(f"{z:.4f}" for z in fp.multipliers))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    png = phase_portrait(biped, tr, out / "demo_phase_portrait.png")
+    print(f"phase portrait written to {png}")
+    _show(args, [(biped, tr)], "pinbiped demo")
     return 0 if tr.status == "ok" else 1
 
 
@@ -223,6 +298,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--t-max", type=float, default=math.inf, help="stop at this time [s]")
     p.add_argument("--out", default=None, help="write the trajectory to FILE.npz")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    _view_args(p)
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("analyze", help="find the periodic gait (fixed point), its stability and energetics")
@@ -230,10 +306,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", default="passive", help=f"control law: {', '.join(CONTROLLERS)} (default passive)")
     p.add_argument("--cycle", type=int, default=1, help="steps per period (2 for an asymmetric biped)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    _view_args(p)
     p.set_defaults(func=cmd_analyze)
+
+    p = sub.add_parser("view", help="show saved trajectories (.npz) in the browser")
+    p.add_argument("trajectories", nargs="+", help="trajectory files written by --out")
+    p.add_argument("--robot", default=None, help="robot name or URDF (default: the one recorded in the file)")
+    _view_args(p)
+    p.set_defaults(func=cmd_view)
 
     p = sub.add_parser("demo", help="the main job on bundled defaults")
     p.add_argument("--steps", type=int, default=20, help="number of steps (default 20)")
+    p.add_argument("--out", default=".", help="folder for the PNG figures (default: the current folder)")
+    _view_args(p, default_html="pinbiped-demo.html")
     p.set_defaults(func=cmd_demo)
     return parser
 

@@ -77,9 +77,15 @@ def rk_step(m: Method, f, t: np.ndarray, X: np.ndarray, h: np.ndarray, k0: np.nd
         K[0] = k0
     A = m.A
     ts = t + np.multiply.outer(m.c, h)
-    shape = X.shape
+    Xf = X.reshape(-1)
+    hf = np.broadcast_to(h, X.shape).reshape(-1)
+    stage = np.empty_like(Xf)
+    shaped = stage.reshape(X.shape)
     for i in range(1, s):
-        f(ts[i], X + (A[i, :i] @ flat[:i]).reshape(shape) * h, K[i])
+        np.dot(A[i, :i], flat[:i], out=stage)
+        stage *= hf
+        stage += Xf
+        f(ts[i], shaped, K[i])
     X_new = X + (m.b @ flat[:s]).reshape(X.shape) * h
     if m.adaptive:
         f(t + h, X_new, K[s])

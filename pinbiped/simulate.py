@@ -337,7 +337,7 @@ def simulate_batch(
                 tuple(events[b]),
                 status[b],
                 reason[b],
-                {"integrator": m.name, "dt": dt, "rtol": rtol, "atol": atol},
+                {"integrator": m.name, "dt": dt, "rtol": rtol, "atol": atol, "urdf": biped.urdf_path},
             )
         )
     return out

@@ -1,0 +1,1 @@
+"""Viewing: meshcat scenes (live server or one-file HTML) and matplotlib figures."""

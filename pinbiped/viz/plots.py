@@ -1,0 +1,102 @@
+"""matplotlib figures saved as PNG: phase portraits with impact jumps, energies, torques, ZMP,
+learning curves. Each function takes data, draws one figure and returns the PNG path."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..metrics import world_energy  # noqa: E402
+from ..robot import Biped  # noqa: E402
+from ..trajectory import Trajectory  # noqa: E402
+
+
+def _save(fig, path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def view_samples(biped: Biped, traj: Trajectory) -> np.ndarray:
+    """Paper-coordinate state of every sample, rows."""
+    return np.array([biped.to_view(int(c), q, v) for c, q, v in zip(traj.contact, traj.q, traj.v)])
+
+
+def phase_portrait(biped: Biped, traj: Trajectory, path, coords: tuple[int, ...] = (0, 1), title: str = "") -> Path:
+    """θ_k against θ̇_k for the chosen paper coordinates; impacts as dashed jumps."""
+    X = view_samples(biped, traj)
+    n = X.shape[1] // 2
+    names = biped.view_names
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for k in coords:
+        line = None
+        for s in np.unique(traj.step):
+            sel = traj.step == s
+            line = ax.plot(
+                X[sel, k], X[sel, n + k], color=line[0].get_color() if line else None, label=names[k] if s == traj.step[0] else None
+            )
+        for e in traj.events:
+            ax.plot([e.x_pre[k], e.x_post[k]], [e.x_pre[n + k], e.x_post[n + k]], "--", color=line[0].get_color(), lw=0.8)
+    ax.set_xlabel("angle [rad]")
+    ax.set_ylabel("angular velocity [rad/s]")
+    ax.legend()
+    ax.set_title(title or f"{biped.name}: phase portrait (dashed: impacts)")
+    return _save(fig, path)
+
+
+def time_histories(biped: Biped, traj: Trajectory, path, title: str = "") -> Path:
+    """Angles, rates and joint torques against time."""
+    X = view_samples(biped, traj)
+    n = X.shape[1] // 2
+    names = biped.view_names
+    fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
+    for k in range(n):
+        axes[0].plot(traj.t, X[:, k], label=names[k])
+        axes[1].plot(traj.t, X[:, n + k], label=names[n + k])
+    for j in range(traj.tau.shape[1]):
+        axes[2].plot(traj.t, traj.tau[:, j], label=f"tau[{j}]")
+    for ax, lab in zip(axes, ("angle [rad]", "rate [rad/s]", "torque [N m]")):
+        ax.set_ylabel(lab)
+        ax.legend(fontsize=7, ncol=2)
+        for e in traj.events:
+            ax.axvline(e.t, color="0.85", lw=0.6)
+    axes[-1].set_xlabel("time [s]")
+    axes[0].set_title(title or f"{biped.name}: time histories")
+    return _save(fig, path)
+
+
+def energies(biped: Biped, traj: Trajectory, path, title: str = "") -> Path:
+    """Kinetic, potential and total mechanical energy (world frame) against time."""
+    KP = np.array([world_energy(biped, int(c), q, v, sx) for c, q, v, sx in zip(traj.contact, traj.q, traj.v, traj.stance_x)])
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(traj.t, KP[:, 0], label="kinetic")
+    ax.plot(traj.t, KP[:, 1] - KP[0, 1], label="potential (from start)")
+    ax.plot(traj.t, KP.sum(axis=1) - KP[0, 1], label="total")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("energy [J]")
+    ax.legend()
+    ax.set_title(title or f"{biped.name}: mechanical energy")
+    return _save(fig, path)
+
+
+def series(x, ys: dict, path, xlabel: str, ylabel: str, title: str = "", logy: bool = False, marker: str = "") -> Path:
+    """Generic curves (learning curves, step periods, ZMP, ...)."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for label, y in ys.items():
+        ax.plot(x, y, marker, label=label)
+    if logy:
+        ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if len(ys) > 1:
+        ax.legend()
+    ax.set_title(title)
+    return _save(fig, path)

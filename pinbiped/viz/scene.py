@@ -1,0 +1,231 @@
+"""meshcat scenes of walks: a live server, or one self-contained HTML file that opens offline.
+
+The HTML export records meshcat's own commands in meshcat's own scene tree (the same bookkeeping
+the meshcat server does) and writes them with meshcat's viewer script, so no server is needed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+from pathlib import Path
+
+import meshcat
+import meshcat.geometry as g
+import numpy as np
+import umsgpack
+from meshcat.animation import Animation
+from meshcat.servers.tree import SceneTree, find_node, walk
+from meshcat.servers.zmqserver import VIEWER_ROOT, create_command
+
+from ..errors import PinbipedError
+from ..reroot import load_urdf
+from ..robot import Biped
+from ..trajectory import Trajectory
+from .stick import link_drawings, link_poses, resample, world_from_ground
+
+COLORS = (0x1F77B4, 0xD62728, 0x2CA02C, 0x9467BD, 0xFF7F0E)
+
+
+class RecordingWindow:
+    """A meshcat window that keeps the scene instead of sending it to a server."""
+
+    def __init__(self):
+        self.tree = SceneTree()
+
+    def send(self, command) -> None:
+        data = command.lower()
+        packed = umsgpack.packb(data)
+        path = [p for p in data["path"].split("/") if p]
+        node = find_node(self.tree, path)
+        kind = data["type"]
+        if kind == "set_transform":
+            node.transform = packed
+        elif kind == "set_object":
+            node.object = packed
+            node.properties = []
+        elif kind == "set_property":
+            node.properties.append(packed)
+        elif kind == "set_animation":
+            node.animation = packed
+        elif kind == "delete":
+            if path:
+                parent = find_node(self.tree, path[:-1])
+                if path[-1] in parent:
+                    del parent[path[-1]]
+            else:
+                self.tree = SceneTree()
+
+    def html(self, title: str = "pinbiped") -> str:
+        commands = []
+        for node in walk(self.tree):
+            if node.object is not None:
+                commands.append(create_command(node.object))
+            commands.extend(create_command(p) for p in node.properties)
+            if node.transform is not None:
+                commands.append(create_command(node.transform))
+            if node.animation is not None:
+                commands.append(create_command(node.animation))
+        with open(os.path.join(VIEWER_ROOT, "main.min.js")) as f:
+            viewer_js = f.read()
+        return (
+            f"<!DOCTYPE html>\n<html><head><meta charset=utf-8><title>{title}</title></head><body>"
+            f'<div id="meshcat-pane"></div>\n<script>{viewer_js}</script>\n<script>'
+            'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));\n'
+            + "".join(commands)
+            + "</script><style>body {margin: 0;} #meshcat-pane {width: 100vw; height: 100vh; overflow: hidden;}</style>"
+            "</body></html>\n"
+        )
+
+
+def recording_visualizer() -> meshcat.Visualizer:
+    """A meshcat Visualizer whose scene is kept for ``write_html``."""
+    return meshcat.Visualizer(window=RecordingWindow())
+
+
+def live_visualizer() -> meshcat.Visualizer:
+    """A meshcat Visualizer with its own server on localhost (PinbipedError if it cannot start)."""
+    try:
+        with contextlib.redirect_stdout(sys.stderr):  # meshcat prints its URL; keep stdout for --json
+            return meshcat.Visualizer()
+    except Exception as exc:  # zmq / tornado errors: port in use, no sockets, ...
+        raise PinbipedError(f"meshcat server could not start ({type(exc).__name__}: {exc}); use --html FILE instead") from None
+
+
+def write_html(vis: meshcat.Visualizer, path: str | Path, title: str = "pinbiped") -> Path:
+    """Write the recorded scene as one self-contained HTML file."""
+    if not isinstance(vis.window, RecordingWindow):
+        raise PinbipedError("write_html needs a recording_visualizer()")
+    path = Path(path)
+    try:
+        path.write_text(vis.window.html(title))
+    except OSError as exc:
+        raise PinbipedError(f"cannot write {path}: {exc.strerror}") from None
+    return path
+
+
+ROOT = "pinbiped"  # every object of a gait scene lives under this node
+
+
+def _setup_view(vis: meshcat.Visualizer, center_x: float, span: float) -> None:
+    """White background, no grid; the scene centred on the walk, seen from the side (-y)."""
+    vis["/Grid"].set_property("visible", False)
+    vis["/Axes"].set_property("visible", False)
+    vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
+    vis["/Background"].set_property("bottom_color", [1.0, 1.0, 1.0])
+    vis[ROOT].set_transform(_translation([-center_x, 0.0, -0.5]))
+    # "rotated" is three.js's y-up frame: its +z is the world's -y, so the camera looks along +y
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [0.0, 0.0, max(2.5, 0.75 * span)])
+
+
+def draw_ground(vis, biped: Biped, x_min: float, x_max: float, footprints=()) -> None:
+    """The ground as a thin plate tilted by the slope; a footprint at each touchdown."""
+    length = x_max - x_min
+    T = world_from_ground(biped.slope, 0.5 * (x_min + x_max))
+    T = T @ np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, -0.01], [0, 0, 0, 1.0]])
+    vis[f"{ROOT}/ground"].set_object(g.Box([length, 0.6, 0.02]), g.MeshLambertMaterial(color=0xB0B0B0))
+    vis[f"{ROOT}/ground"].set_transform(T)
+    for k, x in enumerate(footprints):
+        vis[f"{ROOT}/footprints/{k}"].set_object(g.Box([0.06, 0.12, 0.004]), g.MeshLambertMaterial(color=0x404040))
+        vis[f"{ROOT}/footprints/{k}"].set_transform(world_from_ground(biped.slope, x))
+
+
+def draw_robot(vis, biped: Biped, prefix: str, color: int, opacity: float = 1.0) -> list[str]:
+    """Create the stick figure under ``prefix``; returns the meshcat paths of the link nodes."""
+    urdf = load_urdf(biped.urdf_path)
+    drawings = link_drawings(biped, urdf)
+    mmax = max((m for d in drawings for _, m in d.masses), default=1.0)
+    mat = g.MeshLambertMaterial(color=color, opacity=opacity, transparent=opacity < 1)
+    paths = []
+    for d in drawings:
+        node = vis[f"{ROOT}/{prefix}/{d.name}"]
+        paths.append(f"{ROOT}/{prefix}/{d.name}")
+        for k, (a, b) in enumerate(d.segments):
+            L = float(np.linalg.norm(b - a))
+            node[f"segment_{k}"].set_object(g.Cylinder(L, 0.012), mat)
+            node[f"segment_{k}"].set_transform(_cylinder_pose(a, b))
+        for k, (p, m) in enumerate(d.masses):
+            node[f"mass_{k}"].set_object(g.Sphere(0.02 + 0.05 * (m / mmax) ** (1 / 3)), mat)
+            node[f"mass_{k}"].set_transform(_translation(p))
+        if d.contact:
+            node["contact"].set_object(g.Sphere(0.018), g.MeshLambertMaterial(color=0x000000, opacity=opacity))
+    return paths
+
+
+def _translation(p) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = p
+    return T
+
+
+def _cylinder_pose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Pose of meshcat's cylinder (axis y, centred) spanning points a, b of the x-z plane."""
+    d = (b - a) / np.linalg.norm(b - a)
+    T = np.eye(4)
+    T[:3, 0] = [-d[2], 0.0, d[0]]
+    T[:3, 1] = d
+    T[:3, 2] = [0.0, 1.0, 0.0] if abs(d[1]) < 1 - 1e-12 else [1.0, 0.0, 0.0]
+    T[:3, 2] = np.cross(T[:3, 0], T[:3, 1])
+    T[:3, 3] = 0.5 * (a + b)
+    return T
+
+
+def frame_times(traj: Trajectory, fps: float, speed: float) -> np.ndarray:
+    """Trajectory times shown at each frame of a real-time (x speed) animation."""
+    duration = float(traj.t[-1] - traj.t[0])
+    n = max(2, int(np.ceil(duration / speed * fps)) + 1)
+    return traj.t[0] + np.minimum(np.arange(n) * speed / fps, duration)
+
+
+def gait_scene(
+    vis,
+    walks: list[tuple[Biped, Trajectory]],
+    fps: float = 30.0,
+    speed: float = 1.0,
+    side_by_side: float = 0.0,
+    ghost: bool = False,
+    strobe: int = 0,
+) -> dict:
+    """Animate one or more walks. side_by_side: y spacing [m] between walks (0: overlaid);
+    ghost: later walks half transparent; strobe > 0: also draw that many still poses of the first
+    walk (a stick diagram like the papers'). Returns {'frames': frame count, 'times': ...}."""
+    if not walks:
+        raise PinbipedError("nothing to show")
+    xs = []
+    per_walk = []
+    for biped, traj in walks:
+        times = frame_times(traj, fps, speed)
+        states = resample(traj, times)
+        per_walk.append((biped, traj, times, states))
+        xs += [s[2] for s in states]
+    x_min, x_max = min(xs) - 1.0, max(xs) + 1.5
+    biped0, traj0 = walks[0]
+    draw_ground(vis, biped0, x_min, x_max, [e.stance_x for e in traj0.events])
+    _setup_view(vis, 0.5 * (x_min + x_max), x_max - x_min)
+    anim = Animation(default_framerate=fps)
+    n_frames = 0
+    for w, (biped, _traj, _times, states) in enumerate(per_walk):
+        prefix = f"walk_{w}"
+        paths = draw_robot(vis, biped, prefix, COLORS[w % len(COLORS)], 0.45 if (ghost and w > 0) else 1.0)
+        offset = _translation([0.0, w * side_by_side, 0.0])
+        for k, (c, q, sx) in enumerate(states):
+            poses = link_poses(biped, c, q, sx)
+            with anim.at_frame(vis, k) as frame:
+                for path, name in zip(paths, biped.links):
+                    frame[path].set_transform(offset @ poses[name])
+        # the first pose as the static transform too (shown before the animation starts)
+        poses = link_poses(biped, *states[0])
+        for path, name in zip(paths, biped.links):
+            vis[path].set_transform(offset @ poses[name])
+        n_frames = max(n_frames, len(states))
+    if strobe > 0:
+        biped, traj, times, states = per_walk[0]
+        picks = np.linspace(0, len(states) - 1, strobe).round().astype(int)
+        for k, i in enumerate(picks):
+            paths = draw_robot(vis, biped, f"strobe/{k}", 0x7F7F7F, 0.35)
+            poses = link_poses(biped, *states[i])
+            for path, name in zip(paths, biped.links):
+                vis[path].set_transform(_translation([0.0, 0.3, 0.0]) @ poses[name])
+    vis.set_animation(anim, play=True, repetitions=1000)
+    return {"frames": n_frames, "times": per_walk[0][2]}

@@ -1,0 +1,177 @@
+import base64
+import re
+import shutil
+import subprocess
+
+import meshcat.transformations as tf
+import numpy as np
+import pinocchio as pin
+import pytest
+import umsgpack
+
+from pinbiped import simulate
+from pinbiped.cli import main
+from pinbiped.reroot import load_urdf
+from pinbiped.viz.scene import ROOT, frame_times, gait_scene, recording_visualizer, write_html
+from pinbiped.viz.stick import link_drawings, link_poses, resample, world_from_ground
+
+
+def _commands(html: str):
+    for blob in re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html):
+        yield umsgpack.unpackb(base64.b64decode(blob))
+
+
+def _export(biped, traj, path, **kw):
+    vis = recording_visualizer()
+    gait_scene(vis, [(biped, traj)], **kw)
+    return write_html(vis, path)
+
+
+def test_html_holds_the_animation_frames(compass, tmp_path):
+    tr = simulate(compass, steps=3, max_step=0.02)
+    page = _export(compass, tr, tmp_path / "a.html").read_text()
+    (anim,) = [c for c in _commands(page) if c["type"] == "set_animation"]
+    times = frame_times(tr, 30.0, 1.0)
+    states = resample(tr, times)
+    by_path = {a["path"]: {t["name"]: t["keys"] for t in a["clip"]["tracks"]} for a in anim["animations"]}
+    for link in compass.links:
+        tracks = by_path[f"/meshcat/{ROOT}/walk_0/{link}"]
+        assert len(tracks[".position"]) == len(states)
+        for k in range(0, len(states), 7):
+            expected = link_poses(compass, *states[k])[link]
+            x, y, z, w = tracks[".quaternion"][k]["value"]
+            T = tf.quaternion_matrix([w, x, y, z])
+            T[:3, 3] = tracks[".position"][k]["value"]
+            np.testing.assert_allclose(T, expected, atol=1e-9)
+    longer = _export(compass, simulate(compass, steps=6, max_step=0.02), tmp_path / "b.html")
+    assert longer.stat().st_size > (tmp_path / "a.html").stat().st_size + 10_000
+
+
+def test_resampling_is_exact_at_samples(compass):
+    tr = simulate(compass, steps=2)
+    i = 5
+    c, q, sx = resample(tr, np.array([tr.t[i]]))[0]
+    np.testing.assert_allclose(q, tr.q[i], atol=1e-12)
+    assert c == tr.contact[i] and sx == tr.stance_x[i]
+
+
+def test_stick_figure_sits_on_pinocchio_frames(compass):
+    """Segment ends drawn with a link land on the frames Pinocchio places there (1e-12)."""
+    urdf = load_urdf(compass.urdf_path)
+    drawings = {d.name: d for d in link_drawings(compass, urdf)}
+    q, _ = compass.from_view(0, np.array([0.25, -0.3, 0.0, 0.0]))
+    poses = link_poses(compass, 0, q, stance_x=1.5)
+    cm = compass.contacts[0]
+    pin.framesForwardKinematics(cm.model, cm.data, q)
+    base = world_from_ground(compass.slope, 1.5)
+    for link, foot in (("left_leg", "left_foot"), ("right_leg", "right_foot")):
+        (seg,) = drawings[link].segments
+        end = poses[link] @ np.r_[seg[1], 1.0]
+        frame = base @ cm.data.oMf[cm.model.getFrameId(foot, pin.BODY)].homogeneous
+        np.testing.assert_allclose(end[:3], frame[:3, 3], atol=1e-12)
+    hip = base @ cm.data.oMf[cm.model.getFrameId("hip", pin.BODY)].homogeneous
+    np.testing.assert_allclose(poses["right_leg"][:3, 3], hip[:3, 3], atol=1e-12)
+    # the stance contact is on the tilted ground at the stance point
+    np.testing.assert_allclose(poses["left_foot"][:3, 3], base[:3, 3], atol=1e-12)
+
+
+def test_view_command_and_clear_errors(compass, tmp_path, capsys):
+    tr = simulate(compass, steps=2)
+    f = tr.save(tmp_path / "w.npz")
+    assert main(["view", str(f), "--html", str(tmp_path / "v.html"), "--strobe", "4"]) == 0
+    assert (tmp_path / "v.html").stat().st_size > 100_000
+    assert main(["view", str(tmp_path / "none.npz"), "--html", str(tmp_path / "x.html")]) == 2
+    assert "not found" in capsys.readouterr().err
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def _screenshot(url: str, png, budget_ms: int, profile) -> np.ndarray:
+    from PIL import Image
+
+    cmd = [
+        CHROMIUM,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--no-first-run",
+        "--disable-quic",
+        f"--user-data-dir={profile}",
+        "--window-size=800,500",
+        f"--virtual-time-budget={budget_ms}",
+        f"--screenshot={png}",
+        url,
+    ]
+    subprocess.run(cmd, check=True, capture_output=True, timeout=120)
+    return np.asarray(Image.open(png).convert("RGB")).astype(int)
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="no chromium binary on this machine (CI installs Debian's)")
+def test_exported_page_draws_and_animates_in_chromium(compass, tmp_path):
+    tr = simulate(compass, steps=4, max_step=0.02)
+    page = _export(compass, tr, tmp_path / "gait.html")
+    url = page.resolve().as_uri()
+    a = _screenshot(url, tmp_path / "a.png", 400, tmp_path / "pa")
+    b = _screenshot(url, tmp_path / "b.png", 1800, tmp_path / "pb")
+    view = (slice(40, None), slice(None))  # below meshcat's control bar
+
+    def robot(img):  # the walk is drawn in blue (0x1F77B4) on a white page
+        r, bl = img[..., 0], img[..., 2]
+        return (bl > r + 40) & (bl > 90)
+
+    ra, rb = robot(a[view]), robot(b[view])
+    assert ra.sum() > 100 and rb.sum() > 100, "the robot is drawn"
+    assert (np.abs(a[view] - b[view]).sum(axis=2) > 30).mean() < 0.5, "same scene, not a blank page"
+    assert (ra ^ rb).sum() > 100, "the robot moved between the two animation times"
+    ca = np.argwhere(ra).mean(axis=0)
+    cb = np.argwhere(rb).mean(axis=0)
+    assert cb[1] - ca[1] > 5, "it walked forward (to the right)"
+
+
+def test_serve_prints_a_live_url_and_stops_on_ctrl_c():
+    import os
+    import signal
+    import time
+    import urllib.request
+
+    exe = shutil.which("pinbiped")
+    proc = subprocess.Popen(
+        [exe, "simulate", "compass", "--steps", "1", "--serve"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    try:
+        url = None
+        deadline = time.time() + 90
+        while time.time() < deadline and url is None:
+            line = proc.stderr.readline()
+            m = re.search(r"meshcat viewer at (http://127\.0\.0\.1:\d+/static/)", line)
+            if m:
+                url = m.group(1)
+        assert url, "the URL of the meshcat server is printed"
+        with urllib.request.urlopen(url, timeout=30) as r:
+            assert r.status == 200 and b"meshcat" in r.read().lower()
+        os.kill(proc.pid, signal.SIGINT)
+        assert proc.wait(timeout=30) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+def test_two_walks_side_by_side(compass, tmp_path):
+    a = simulate(compass, steps=2)
+    b = simulate(compass, x0=[-0.25, 0.25, 1.15, 0.4], steps=2)
+    vis = recording_visualizer()
+    gait_scene(vis, [(compass, a), (compass, b)], side_by_side=0.8, ghost=True)
+    page = write_html(vis, tmp_path / "two.html").read_text()
+    (anim,) = [c for c in _commands(page) if c["type"] == "set_animation"]
+    paths = {x["path"] for x in anim["animations"]}
+    assert f"/meshcat/{ROOT}/walk_1/right_leg" in paths
+    y = {
+        x["path"]: x["clip"]["tracks"][0]["keys"][0]["value"][1]
+        for x in anim["animations"]
+        if x["clip"]["tracks"][0]["name"] == ".position"
+    }
+    assert abs(y[f"/meshcat/{ROOT}/walk_1/hip"] - y[f"/meshcat/{ROOT}/walk_0/hip"] - 0.8) < 1e-12
