@@ -175,3 +175,43 @@ def test_two_walks_side_by_side(compass, tmp_path):
         if x["clip"]["tracks"][0]["name"] == ".position"
     }
     assert abs(y[f"/meshcat/{ROOT}/walk_1/hip"] - y[f"/meshcat/{ROOT}/walk_0/hip"] - 0.8) < 1e-12
+
+
+def test_urdf_visuals_replace_the_stick_figure(tmp_path):
+    """A robot with visual geometry (primitives and an STL mesh by package:// path) is drawn with it."""
+    from importlib import resources
+
+    import trimesh
+
+    from pinbiped import Biped
+
+    folder = resources.files("pinbiped.urdf")
+    pkg = tmp_path / "mybot_description" / "meshes"
+    pkg.mkdir(parents=True)
+    trimesh.creation.box(extents=[0.05, 0.05, 0.9]).export(pkg / "shin.stl")
+    urdf = (folder / "compass.urdf").read_text()
+    urdf = urdf.replace(
+        '<link name="left_leg">',
+        '<link name="left_leg"><visual><origin xyz="0 0 -0.5"/><geometry><box size="0.05 0.05 1.0"/></geometry></visual>',
+    ).replace(
+        '<link name="right_leg">',
+        '<link name="right_leg"><visual><origin xyz="0 0 -0.5"/>'
+        '<geometry><mesh filename="package://mybot_description/meshes/shin.stl"/></geometry></visual>',
+    )
+    robot_dir = tmp_path / "mybot_description" / "robots"
+    robot_dir.mkdir()
+    (robot_dir / "mybot.urdf").write_text(urdf)
+    (robot_dir / "mybot.toml").write_text((folder / "compass.toml").read_text())
+    b = Biped.from_urdf(robot_dir / "mybot.urdf")
+    tr = simulate(b, steps=1)
+    for stick in (False, True):
+        vis = recording_visualizer()
+        gait_scene(vis, [(b, tr)], stick=stick)
+        page = write_html(vis, tmp_path / f"v{stick}.html").read_text()
+        objects = {c["path"]: c["object"] for c in _commands(page) if c["type"] == "set_object"}
+        leg = f"/meshcat/{ROOT}/walk_0/"
+        if stick:
+            assert f"{leg}left_leg/segment_0" in objects and f"{leg}left_leg/visual_0" not in objects
+        else:
+            assert objects[f"{leg}left_leg/visual_0"]["geometries"][0]["type"] == "BoxGeometry"
+            assert objects[f"{leg}right_leg/visual_0"]["geometries"][0]["format"] == "stl"

@@ -131,9 +131,68 @@ def draw_ground(vis, biped: Biped, x_min: float, x_max: float, footprints=()) ->
         vis[f"{ROOT}/footprints/{k}"].set_transform(world_from_ground(biped.slope, x))
 
 
-def draw_robot(vis, biped: Biped, prefix: str, color: int, opacity: float = 1.0) -> list[str]:
-    """Create the stick figure under ``prefix``; returns the meshcat paths of the link nodes."""
+def resolve_mesh(filename: str, urdf_path: str) -> Path:
+    """A mesh file named in a URDF: relative to the URDF, ``file://``, or ``package://PKG/...``
+    looked up beside the URDF's folders, in example-robot-data and on ROS_PACKAGE_PATH."""
+    if filename.startswith("file://"):
+        return Path(filename[7:])
+    if not filename.startswith("package://"):
+        p = Path(filename)
+        return p if p.is_absolute() else Path(urdf_path).parent / p
+    pkg, _, rest = filename[len("package://") :].partition("/")
+    roots = list(Path(urdf_path).resolve().parents)
+    try:
+        import example_robot_data
+
+        robots = Path(example_robot_data.getModelPath("bolt_description/robots/bolt.urdf"))
+        roots.append(robots.parent if pkg == "example-robot-data" else robots)
+    except Exception:  # example-robot-data not installed or moved: other roots still apply
+        pass
+    roots += [Path(p) for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
+    for root in roots:
+        for cand in (root / pkg / rest, root / rest):
+            if cand.exists():
+                return cand
+    raise PinbipedError(f"mesh '{filename}' of {urdf_path} not found (looked in {len(roots)} folders)")
+
+
+def _visual_geometry(geom, urdf_path: str):
+    """meshcat geometry and its extra pose (meshcat's cylinder is along y, URDF's along z)."""
+    extra = np.eye(4)
+    if geom.box is not None:
+        return g.Box(list(geom.box.size)), extra
+    if geom.sphere is not None:
+        return g.Sphere(geom.sphere.radius), extra
+    if geom.cylinder is not None:
+        extra[:3, :3] = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]
+        return g.Cylinder(geom.cylinder.length, geom.cylinder.radius), extra
+    if geom.mesh is not None:
+        path = resolve_mesh(geom.mesh.filename, urdf_path)
+        loaders = {".stl": g.StlMeshGeometry, ".obj": g.ObjMeshGeometry, ".dae": g.DaeMeshGeometry}
+        loader = loaders.get(path.suffix.lower())
+        if loader is None:
+            raise PinbipedError(f"mesh '{path.name}': meshcat shows .stl, .obj and .dae files only")
+        if geom.mesh.scale is not None:
+            extra[:3, :3] = np.diag(np.broadcast_to(np.asarray(geom.mesh.scale, dtype=float), (3,)))
+        return loader.from_file(str(path)), extra
+    raise PinbipedError("a URDF visual without geometry")
+
+
+def has_visuals(urdf) -> bool:
+    """Whether any link of the URDF carries visual geometry."""
+    return any(link.visuals for link in urdf.robot.links)
+
+
+def draw_robot(
+    vis, biped: Biped, prefix: str, color: int, opacity: float = 1.0, visuals: bool | None = None
+) -> list[str]:
+    """Create the robot under ``prefix``: its URDF visuals when it has some (``visuals=None``) or
+    when asked, else (or with ``visuals=False``) the stick figure. Returns the link nodes' paths."""
     urdf = load_urdf(biped.urdf_path)
+    if visuals is None:
+        visuals = has_visuals(urdf)
+    if visuals:
+        return _draw_visuals(vis, biped, urdf, prefix, color, opacity)
     drawings = link_drawings(biped, urdf)
     mmax = max((m for d in drawings for _, m in d.masses), default=1.0)
     mat = g.MeshLambertMaterial(color=color, opacity=opacity, transparent=opacity < 1)
@@ -150,6 +209,24 @@ def draw_robot(vis, biped: Biped, prefix: str, color: int, opacity: float = 1.0)
             node[f"mass_{k}"].set_transform(_translation(p))
         if d.contact:
             node["contact"].set_object(g.Sphere(0.018), g.MeshLambertMaterial(color=0x000000, opacity=opacity))
+    return paths
+
+
+def _draw_visuals(vis, biped: Biped, urdf, prefix: str, color: int, opacity: float) -> list[str]:
+    paths = []
+    for link in urdf.robot.links:
+        node = vis[f"{ROOT}/{prefix}/{link.name}"]
+        paths.append(f"{ROOT}/{prefix}/{link.name}")
+        for k, visual in enumerate(link.visuals):
+            geom, extra = _visual_geometry(visual.geometry, biped.urdf_path)
+            rgba = getattr(getattr(visual, "material", None), "color", None)
+            rgb = color
+            if rgba is not None and rgba.rgba is not None:
+                r, gg, b = (int(255 * c) for c in rgba.rgba[:3])
+                rgb = (r << 16) + (gg << 8) + b
+            node[f"visual_{k}"].set_object(geom, g.MeshLambertMaterial(color=rgb, opacity=opacity, transparent=opacity < 1))
+            origin = np.eye(4) if visual.origin is None else np.asarray(visual.origin, dtype=float)
+            node[f"visual_{k}"].set_transform(origin @ extra)
     return paths
 
 
@@ -186,10 +263,11 @@ def gait_scene(
     side_by_side: float = 0.0,
     ghost: bool = False,
     strobe: int = 0,
+    stick: bool = False,
 ) -> dict:
     """Animate one or more walks. side_by_side: y spacing [m] between walks (0: overlaid);
     ghost: later walks half transparent; strobe > 0: also draw that many still poses of the first
-    walk (a stick diagram like the papers'). Returns {'frames': frame count, 'times': ...}."""
+    walk (a stick diagram like the papers'); stick: stick figures even for robots with meshes. Returns {'frames': frame count, 'times': ...}."""
     if not walks:
         raise PinbipedError("nothing to show")
     xs = []
@@ -207,7 +285,9 @@ def gait_scene(
     n_frames = 0
     for w, (biped, _traj, _times, states) in enumerate(per_walk):
         prefix = f"walk_{w}"
-        paths = draw_robot(vis, biped, prefix, COLORS[w % len(COLORS)], 0.45 if (ghost and w > 0) else 1.0)
+        paths = draw_robot(
+            vis, biped, prefix, COLORS[w % len(COLORS)], 0.45 if (ghost and w > 0) else 1.0, False if stick else None
+        )
         offset = _translation([0.0, w * side_by_side, 0.0])
         for k, (c, q, sx) in enumerate(states):
             poses = link_poses(biped, c, q, sx)
@@ -223,7 +303,7 @@ def gait_scene(
         biped, traj, times, states = per_walk[0]
         picks = np.linspace(0, len(states) - 1, strobe).round().astype(int)
         for k, i in enumerate(picks):
-            paths = draw_robot(vis, biped, f"strobe/{k}", 0x7F7F7F, 0.35)
+            paths = draw_robot(vis, biped, f"strobe/{k}", 0x7F7F7F, 0.35, False)
             poses = link_poses(biped, *states[i])
             for path, name in zip(paths, biped.links):
                 vis[path].set_transform(_translation([0.0, 0.3, 0.0]) @ poses[name])
