@@ -267,7 +267,8 @@ def gait_scene(
 ) -> dict:
     """Animate one or more walks. side_by_side: y spacing [m] between walks (0: overlaid);
     ghost: later walks half transparent; strobe > 0: also draw that many still poses of the first
-    walk (a stick diagram like the papers'); stick: stick figures even for robots with meshes. Returns {'frames': frame count, 'times': ...}."""
+    walk (a stick diagram like the papers'); stick: stick figures even for robots with meshes.
+    Returns {'frames': frame count, 'times': ...}."""
     if not walks:
         raise PinbipedError("nothing to show")
     xs = []
