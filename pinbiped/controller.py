@@ -15,11 +15,12 @@ import numpy as np
 
 class Phase(NamedTuple):
     """Per-robot walking phase. contact: stance contact index (B,); step: steps completed (B,);
-    t_step: time since the step began [s] (B,)."""
+    t_step: time since the step began [s] (B,); robot: index of each column in the batch (B,)."""
 
     contact: np.ndarray
     step: np.ndarray
     t_step: np.ndarray
+    robot: np.ndarray
 
 
 class Controller(Protocol):
@@ -32,3 +33,7 @@ class Controller(Protocol):
     def on_impact(self, robot: int, event) -> None:
         """Called after robot ``robot`` touched down (``event`` is a ``trajectory.Event``)."""
         ...
+
+    # Optional: ``explain(robot) -> str | None``. A controller that cannot compute a torque (a
+    # singular law) returns NaN for that robot; the simulator ends the robot's run with status
+    # 'error' and, as its reason, what ``explain`` says.

@@ -25,8 +25,10 @@ def forward_dynamics(biped: Biped, dyn_class: np.ndarray | int, Q: np.ndarray, V
 
 def mass_matrix(cm: ContactModel, q: np.ndarray) -> np.ndarray:
     """Joint-space inertia matrix of the pinned model (CRBA), symmetric [kg m^2]."""
-    M = pin.crba(cm.model, cm.data, q)
-    return np.triu(M) + np.triu(M, 1).T
+    M = pin.crba(cm.model, cm.data, q).copy()
+    lower = np.tril_indices(M.shape[0], -1)
+    M[lower] = M.T[lower]
+    return M
 
 
 def kinetic_energy(cm: ContactModel, q: np.ndarray, v: np.ndarray) -> float:

@@ -132,7 +132,7 @@ def simulate_batch(
             if ctrl is None:
                 tau = zero
             else:
-                tau = ctrl.torque(tt, q, v, Phase(con, steps_c, tt - t0))
+                tau = ctrl.torque(tt, q, v, Phase(con, steps_c, tt - t0, cols))
                 tau = np.ascontiguousarray(tau * mask if masked else tau)
             out[:n] = v
             forward_dynamics(biped, dyn_arg, q, v, tau, out[n:])
@@ -175,7 +175,7 @@ def simulate_batch(
         if ctrl is None:
             tau = np.zeros(n)
         else:
-            tau = ctrl.torque(np.array([tb]), xb[:n, None], xb[n:, None], Phase(con, step[cols], tb - t_start[cols]))
+            tau = ctrl.torque(np.array([tb]), xb[:n, None], xb[n:, None], Phase(con, step[cols], tb - t_start[cols], cols))
             tau = tau[:, 0] * act[con[0]]
         samples[b].append((tb, xb[:n].copy(), xb[n:].copy(), tau, int(contact[b]), int(step[b]), float(stance_x[b])))
 
@@ -204,6 +204,15 @@ def simulate_batch(
         if m.adaptive and k0_ok[cols].all():
             k0 = K0[:, cols]
         Xn, K = rk_step(m, f, tc, Xc, hc, k0)
+        finite = np.all(np.isfinite(K[-1]), axis=0) & np.all(np.isfinite(Xn), axis=0)
+        if not finite.all():  # a singular control law (NaN torque) or diverging dynamics
+            for b in cols[~finite]:
+                why = getattr(ctrl, "explain", lambda robot: None)(int(b))
+                finish(b, "error", why or f"state became non-finite at t = {t[b]:.6g} s")
+            cols, hc, Xc, tc, Xn, K = cols[finite], hc[finite], Xc[:, finite], tc[finite], Xn[:, finite], K[:, :, finite]
+            if cols.size == 0:
+                continue
+            f = rhs(cols)
         if m.adaptive:
             err = error_norm(m, K, hc, Xc, Xn, rtol, atol)
             acc = err <= 1.0
@@ -219,14 +228,6 @@ def simulate_batch(
                 if cols.size == 0:
                     continue
                 f = rhs(cols)
-        finite = np.all(np.isfinite(Xn), axis=0)
-        for b in cols[~finite]:
-            finish(b, "error", f"state became non-finite at t = {t[b]:.6g} s")
-        if not finite.all():
-            cols, hc, Xc, tc, Xn, K = cols[finite], hc[finite], Xc[:, finite], tc[finite], Xn[:, finite], K[:, :, finite]
-            if cols.size == 0:
-                continue
-            f = rhs(cols)
         xs, zs, fallz = heights(cols, Xn)
         zp = Zprev[:, cols]
         cross = (zp > 0) & (zs <= 0)

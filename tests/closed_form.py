@@ -78,3 +78,36 @@ def momentum_impact(th_pre, dth_pre, m, mH, l, a, b):
         vH, vst, vsw = post_velocities(*w)
         A[:, k] = [L_foot(vH, vst, vsw), L_hip_trailing(vH, vst)]
     return np.linalg.solve(A, rhs)
+
+
+def asano_N(beta, gamma, th, m, l):
+    """Asano & Luo Eq. 18 block: N(θ_H*) with Δ_N."""
+    c2 = np.cos(2 * th)
+    dN = m * l**2 / (1 + 2 * beta**2 + 2 * gamma - c2)
+    n11 = dN * (1 + beta**2 + (2 * beta**2 - 2 * beta + 3) * gamma + gamma**2 - (1 + gamma + (beta + gamma) ** 2) * c2)
+    n12 = dN * (1 - beta) * (-1 - 2 * (1 - beta) * gamma + c2) * np.cos(th)
+    n22 = dN * (1 - beta) ** 2 * (1 + 2 * gamma - c2)
+    return np.array([[n11, n12], [n12, n22]])
+
+
+def asano_xi(beta, gamma, th):
+    """Asano & Luo Eq. 23."""
+    d = 1 + 2 * beta**2 + 2 * gamma - np.cos(2 * th)
+    x1 = -2 * (beta * (1 - beta) - (beta + gamma) * np.cos(th)) / d
+    x2 = (gamma - 2 * beta * (beta**2 + gamma) - 2 * (1 - beta) * beta * np.cos(th) + (2 * beta + gamma) * np.cos(2 * th)) / (
+        (1 - beta) * d
+    )
+    return np.array([x1, x2])
+
+
+def asano_epsilon(beta, gamma, th):
+    """Asano & Luo Appendix, Eqs. A1-A3."""
+    num = (
+        4 * beta**2 * (beta * (beta - 1) + 1)
+        + 2 * beta * gamma * (beta + 1)
+        + gamma**2
+        + 4 * beta * (beta - 1) * (beta + gamma) * np.cos(th)
+        + gamma * (2 * beta + gamma) * np.cos(2 * th)
+    )
+    den = (2 + 2 * beta * (beta - 1) + gamma + 2 * (beta - 1) * np.cos(th)) * (1 + 2 * beta**2 + 2 * gamma - np.cos(2 * th))
+    return num / den
