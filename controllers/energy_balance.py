@@ -23,9 +23,7 @@ from pinbiped.impact import impact
 def check_compass_like(biped: Biped) -> None:
     """The energy-balance theory needs two paper angles (stance, swing) and two contacts."""
     if biped.nq != 2 or len(biped.contacts) != 2:
-        raise PinbipedError(
-            f"{biped.name} is not compass-like (needs 2 joints and 2 contacts; has {biped.nq} and {len(biped.contacts)})"
-        )
+        raise PinbipedError(f"{biped.name} is not compass-like (needs 2 joints and 2 contacts; has {biped.nq} and {len(biped.contacts)})")
 
 
 def _pre_state(biped: Biped, theta_h: float, rates) -> tuple[np.ndarray, np.ndarray]:

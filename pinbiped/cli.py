@@ -21,12 +21,6 @@ def _floats(text: str) -> list[float]:
     return vals
 
 
-def _load(args):
-    from .robot import Biped
-
-    return Biped.from_urdf(args.robot, slope=args.slope)
-
-
 def _print_json(obj) -> None:
     def default(o):
         if isinstance(o, np.ndarray):
@@ -54,8 +48,7 @@ def _show(args, walks, title: str) -> None:
         return
     from .viz.scene import gait_scene, live_visualizer, recording_visualizer, write_html
 
-    opts = {"speed": args.speed, "strobe": args.strobe, "side_by_side": args.side_by_side, "ghost": args.ghost,
-            "stick": args.stick}
+    opts = {"speed": args.speed, "strobe": args.strobe, "side_by_side": args.side_by_side, "ghost": args.ghost, "stick": args.stick}
     if html:
         vis = recording_visualizer()
         gait_scene(vis, walks, **opts)
@@ -121,11 +114,15 @@ def _simulate_args(p: argparse.ArgumentParser) -> None:
 def cmd_simulate(args) -> int:
     from .simulate import simulate
 
-    biped = _load(args)
+    biped = _load_for(args)
+    ctrl = _controller(args.controller, biped, args)
+    x0 = args.x0
+    if x0 is None and hasattr(ctrl, "initial_state"):
+        x0 = ctrl.initial_state()
     tr = simulate(
         biped,
-        None,
-        x0=args.x0,
+        ctrl,
+        x0=x0,
         contact=args.contact,
         steps=args.steps,
         t_max=args.t_max,
@@ -167,14 +164,38 @@ def cmd_simulate(args) -> int:
     return 0 if tr.status == "ok" else 1
 
 
-CONTROLLERS = ("passive",)
+CONTROLLERS = ("passive", "vpdw")
 
 
 def _controller(name: str, biped, args):
     """The controller of that name for this robot (the CLI is the one place that knows them)."""
     if name == "passive":
         return None
+    if name == "vpdw":
+        from controllers.vpdw import VPDW, VPDWParams
+
+        return VPDW(biped, VPDWParams(theta_h=args.theta_h, t_set=args.tset, phi=args.phi, zeta=args.zeta, coupled=args.coupled))
     raise PinbipedError(f"unknown controller '{name}'; choose one of {list(CONTROLLERS)}")
+
+
+def _controller_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--controller", default="passive", help=f"control law: {', '.join(CONTROLLERS)} (default passive)")
+    g = p.add_argument_group("vpdw (Asano & Luo): the robot walks on level ground unless --slope is given")
+    g.add_argument("--theta-h", type=float, default=0.40, help="impact hip angle θ_H* [rad] (default 0.40)")
+    g.add_argument("--tset", type=float, default=0.70, help="hip settling time T_set [s] (default 0.70)")
+    g.add_argument("--phi", type=float, default=0.02, help="virtual slope φ [rad] (default 0.02)")
+    g.add_argument("--zeta", type=float, default=0.0, help="energy-tracking gain ζ [1/s] (default 0: plain VPDW)")
+    g.add_argument("--coupled", action="store_true", help="hip torque accounts for the ankle torque (exact impact posture)")
+
+
+def _load_for(args):
+    """The robot, on level ground for the VPDW controller unless a slope is given."""
+    from .robot import Biped
+
+    slope = args.slope
+    if slope is None and args.controller == "vpdw":
+        slope = 0.0
+    return Biped.from_urdf(args.robot, slope=slope)
 
 
 def analysis_report(biped, fp) -> dict:
@@ -232,10 +253,23 @@ def cmd_view(args) -> int:
 def cmd_analyze(args) -> int:
     from .poincare import find_fixed_point
 
-    biped = _load(args)
+    biped = _load_for(args)
     ctrl = _controller(args.controller, biped, args)
-    fp = find_fixed_point(biped, ctrl, args.x0, contact=args.contact, cycle=args.cycle)
+    x0 = args.x0
+    if x0 is None and hasattr(ctrl, "initial_state"):
+        x0 = ctrl.initial_state()
+    fp = find_fixed_point(biped, ctrl, x0, contact=args.contact, cycle=args.cycle, rtol=1e-10, atol=1e-10)
     rep = analysis_report(biped, fp)
+    if args.controller == "vpdw":
+        eq = ctrl.eq[0]
+        rep.update(
+            {
+                "theta_dot_star_eq19": eq.theta_dot_star,
+                "epsilon": eq.epsilon,
+                "delta_e": eq.delta_e,
+                "theta_dot_pre_simulated": float(fp.trajectory.events[-1].x_pre[2]),
+            }
+        )
     _show(args, [(biped, _repeat_cycle(biped, ctrl, fp, args))], f"{biped.name} periodic gait")
     if args.json:
         _print_json(rep)
@@ -263,26 +297,44 @@ def cmd_analyze(args) -> int:
 
 
 def cmd_demo(args) -> int:
+    """Asano & Luo's VPDW gait on the bundled compass (Table I): numbers, figures, viewer page."""
     from pathlib import Path
+
+    from controllers.vpdw import VPDW, VPDWParams
 
     from .poincare import find_fixed_point
     from .robot import Biped
     from .simulate import simulate
-    from .viz.plots import phase_portrait
+    from .viz.plots import phase_portrait, time_histories
 
-    biped = Biped.from_urdf("compass")
-    tr = simulate(biped, None, steps=args.steps, max_step=0.02)
-    print(f"passive compass biped on slope {biped.slope} rad: {tr.n_steps} steps, status {tr.status}")
-    rows = [[i + 1, s["period"], s["step_length"], s["energy_lost"]] for i, s in enumerate(tr.steps_summary())]
-    print(_table(rows, ["step", "period [s]", "length [m]", "lost [J]"]))
-    fp = find_fixed_point(biped)
-    print("limit cycle (post-impact): " + ", ".join(f"{n} = {x:.6f}" for n, x in zip(biped.view_names, fp.x)))
-    print("Floquet multipliers: " + ", ".join(f"{z:.4f}" for z in fp.multipliers))
+    biped = Biped.from_urdf("compass", slope=0.0)
+    ctrl = VPDW(biped, VPDWParams())
+    eq = ctrl.eq[0]
+    print("Asano & Luo (2009): virtual passive dynamic walking of the compass biped on level ground,")
+    print("θ_H* = 0.40 rad, T_set = 0.70 s, virtual slope φ = 0.02 rad, kp = 2500, kd = 100 (Table I)")
+    tr = simulate(biped, ctrl, ctrl.initial_state(), steps=args.steps, max_step=5e-3, rtol=1e-10, atol=1e-10)
+    fp = find_fixed_point(biped, ctrl, ctrl.initial_state(), rtol=1e-10, atol=1e-10)
+    rep = analysis_report(biped, fp)
+    rows = [
+        ["restored energy ΔE (Eq. 33) [J]", "-", eq.delta_e],
+        ["θ̇1- at impact, Eq. 19 [rad/s]", "-", eq.theta_dot_star],
+        ["θ̇1- at impact, simulated [rad/s]", "= Eq. 19", float(fp.trajectory.events[-1].x_pre[2])],
+        ["energy-loss coefficient ε (Eq. 27)", "-", eq.epsilon],
+        ["largest Floquet multiplier", "ε (rimless-wheel principle)", rep["max_abs_multiplier"]],
+        ["step period [s]", "≥ T_set", rep["period"]],
+        ["walking speed [m/s]", "-", rep["speed"]],
+        ["specific resistance", "0.0333", rep["specific_resistance"]],
+        ["ZMP min [m]", "≥ -0.10", rep["zmp_range"][0]],
+        ["ZMP max [m]", "≤ 0.04", rep["zmp_range"][1]],
+    ]
+    print(_table(rows, ["quantity", "paper", "pinbiped"]))
+    print(f"walk: {tr.n_steps} steps, status {tr.status}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    png = phase_portrait(biped, tr, out / "demo_phase_portrait.png")
-    print(f"phase portrait written to {png}")
-    _show(args, [(biped, tr)], "pinbiped demo")
+    for png in (phase_portrait(biped, tr, out / "demo_phase_portrait.png"), time_histories(biped, tr, out / "demo_time_histories.png")):
+        print(f"figure written to {png}")
+    print("all of the paper's figures: python examples/compass_vpdw.py")
+    _show(args, [(biped, tr)], "pinbiped demo: Asano-Luo VPDW")
     return 0 if tr.status == "ok" else 1
 
 
@@ -296,6 +348,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("simulate", help="simulate a walk and print one line per step")
     _simulate_args(p)
+    _controller_args(p)
     p.add_argument("--steps", type=int, default=10, help="number of steps (default 10)")
     p.add_argument("--t-max", type=float, default=math.inf, help="stop at this time [s]")
     p.add_argument("--out", default=None, help="write the trajectory to FILE.npz")
@@ -305,7 +358,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("analyze", help="find the periodic gait (fixed point), its stability and energetics")
     _simulate_args(p)
-    p.add_argument("--controller", default="passive", help=f"control law: {', '.join(CONTROLLERS)} (default passive)")
+    _controller_args(p)
     p.add_argument("--cycle", type=int, default=1, help="steps per period (2 for an asymmetric biped)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     _view_args(p)
@@ -318,7 +371,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_view)
 
     p = sub.add_parser("demo", help="the main job on bundled defaults")
-    p.add_argument("--steps", type=int, default=20, help="number of steps (default 20)")
+    p.add_argument("--steps", type=int, default=8, help="number of steps (default 8)")
     p.add_argument("--out", default=".", help="folder for the PNG figures (default: the current folder)")
     _view_args(p, default_html="pinbiped-demo.html")
     p.set_defaults(func=cmd_demo)

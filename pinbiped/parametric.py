@@ -28,7 +28,12 @@ def _point_mass(name: str, mass: float, z: float) -> yourdfpy.Link:
 
 def _revolute(name: str, parent: str, child: str, z: float = 0.0) -> yourdfpy.Joint:
     return yourdfpy.Joint(
-        name=name, type="revolute", parent=parent, child=child, origin=_origin(z=z), axis=np.array([0.0, 1.0, 0.0]),
+        name=name,
+        type="revolute",
+        parent=parent,
+        child=child,
+        origin=_origin(z=z),
+        axis=np.array([0.0, 1.0, 0.0]),
         limit=yourdfpy.Limit(effort=100.0, velocity=100.0, lower=-3.14, upper=3.14),
     )
 
@@ -43,8 +48,15 @@ def _positive(**values) -> None:
             raise PinbipedError(f"parameter {k} must be a positive number, got {v!r}")
 
 
-def compass(m: float = 5.0, mH: float = 10.0, l: float = 1.0, a: float = 0.5,
-            m_right: float | None = None, l_right: float | None = None, a_right: float | None = None):
+def compass(
+    m: float = 5.0,
+    mH: float = 10.0,
+    l: float = 1.0,
+    a: float = 0.5,
+    m_right: float | None = None,
+    l_right: float | None = None,
+    a_right: float | None = None,
+):
     """Point-foot compass biped: hip mass mH [kg]; legs of mass m [kg], length l [m], mass at a [m]
     from the foot. ``*_right`` make the right leg differ (an asymmetric biped). Returns (robot, spec)."""
     mr, lr, ar = m if m_right is None else m_right, l if l_right is None else l_right, a if a_right is None else a_right
@@ -75,8 +87,14 @@ def compass(m: float = 5.0, mH: float = 10.0, l: float = 1.0, a: float = 0.5,
         "mirror": [["left_foot", "right_foot"], ["left_leg", "right_leg"]],
         "gravity": 9.81,
         "view": {"names": ["theta_stance", "theta_swing"], "left_foot": [["left_foot", "left_leg"], ["right_foot", "right_leg"]]},
-        "guard": {"min_step_time": 0.1, "min_step_length": 0.05, "max_step_time": 4.0, "fall_frame": "hip",
-                  "fall_height": 0.5 * min(l, lr), "behind": "ignore"},
+        "guard": {
+            "min_step_time": 0.1,
+            "min_step_length": 0.05,
+            "max_step_time": 4.0,
+            "fall_frame": "hip",
+            "fall_height": 0.5 * min(l, lr),
+            "behind": "ignore",
+        },
         "initial": {"contact": "left_foot", "slope": 0.0525, "x0": [-0.2713, 0.2713, 1.0929, 0.3761]},
         "params": {"m": m, "mH": mH, "l": l, "a": a, "b": l - a},
     }
@@ -106,16 +124,30 @@ def rimless_wheel(M: float = 1.0, l: float = 1.0, N: int = 8):
         "mirror": [],
         "gravity": 9.81,
         "view": {"names": ["theta"], **{c: [[c, "hub"]] for c in contacts}},
-        "guard": {"min_step_time": 0.02, "min_step_length": 0.05 * l, "max_step_time": 4.0, "fall_frame": "hub",
-                  "fall_height": 0.5 * l * math.cos(alpha / 2)},
+        "guard": {
+            "min_step_time": 0.02,
+            "min_step_length": 0.05 * l,
+            "max_step_time": 4.0,
+            "fall_frame": "hub",
+            "fall_height": 0.5 * l * math.cos(alpha / 2),
+        },
         "initial": {"contact": "foot_0", "slope": 0.08, "x0": [-alpha / 2, 1.1]},
         "params": {"M": M, "l": l, "N": N},
     }
     return yourdfpy.Robot(name="rimless_wheel", links=links, joints=joints), spec
 
 
-def kneed_torso(mB: float = 10.0, mF: float = 3.0, mT: float = 2.0, lB: float = 0.7, aB: float = 0.2,
-                lF: float = 0.5, lT: float = 0.5, aF: float = 0.3, aT: float = 0.3):
+def kneed_torso(
+    mB: float = 10.0,
+    mF: float = 3.0,
+    mT: float = 2.0,
+    lB: float = 0.7,
+    aB: float = 0.2,
+    lF: float = 0.5,
+    lT: float = 0.5,
+    aF: float = 0.3,
+    aT: float = 0.3,
+):
     """Kneed biped with torso in Satoh & Fujimoto's Table 1 conventions: b_B = lB - aB is the torso
     mass's height above the hip, aF the femur mass's distance below the hip, aT the tibia mass's
     distance below the knee (b_T = lT - aT above the toe) [kg, m]."""
@@ -137,16 +169,31 @@ def kneed_torso(mB: float = 10.0, mF: float = 3.0, mT: float = 2.0, lB: float = 
         "contacts": ["left_toe", "right_toe"],
         "actuated": ["left_hip", "left_knee", "right_hip", "right_knee"],
         "ankle_actuated": True,
-        "mirror": [["left_toe", "right_toe"], ["left_femur", "right_femur"], ["left_tibia", "right_tibia"],
-                   ["left_hip", "right_hip"], ["left_knee", "right_knee"]],
+        "mirror": [
+            ["left_toe", "right_toe"],
+            ["left_femur", "right_femur"],
+            ["left_tibia", "right_tibia"],
+            ["left_hip", "right_hip"],
+            ["left_knee", "right_knee"],
+        ],
         "gravity": 9.81,
         "view": {
             "names": ["theta_torso", "theta_stance_femur", "theta_stance_tibia", "theta_swing_femur", "theta_swing_tibia"],
-            "left_toe": [["torso", "torso_top"], ["left_knee", "torso"], ["left_toe", "left_knee"],
-                         ["right_knee", "torso"], ["right_toe", "right_knee"]],
+            "left_toe": [
+                ["torso", "torso_top"],
+                ["left_knee", "torso"],
+                ["left_toe", "left_knee"],
+                ["right_knee", "torso"],
+                ["right_toe", "right_knee"],
+            ],
         },
-        "guard": {"min_step_time": 0.1, "min_step_length": 0.05, "max_step_time": 4.0, "fall_frame": "torso",
-                  "fall_height": 0.5 * (lF + lT)},
+        "guard": {
+            "min_step_time": 0.1,
+            "min_step_length": 0.05,
+            "max_step_time": 4.0,
+            "fall_frame": "torso",
+            "fall_height": 0.5 * (lF + lT),
+        },
         "initial": {"contact": "left_toe", "slope": 0.0, "x0": [0.05, -0.2, -0.2, 0.2, 0.2, 0.0, 0.8, 0.8, -0.3, -0.3]},
         "params": {"mB": mB, "mF": mF, "mT": mT, "lB": lB, "aB": aB, "lF": lF, "lT": lT, "aF": aF, "aT": aT},
     }

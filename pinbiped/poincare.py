@@ -34,7 +34,7 @@ class FixedPoint:
     x: post-impact state in paper coordinates [rad, rad/s]; contact: its stance contact; cycle: steps
     per period; residual: |P(x) - x| (max norm); iterations: Newton steps; jacobian: dP/dx;
     multipliers: its eigenvalues (Floquet multipliers); stable: all |multiplier| < 1;
-    trajectory: one period simulated from x (recorded).
+    trajectory: one period simulated from x (recorded at least every 2 ms).
     """
 
     x: np.ndarray
@@ -175,5 +175,7 @@ def find_fixed_point(
         J, Px = jacobian(biped, controller, x, c0, cycle, eps, **sim)
         r = Px - x
     lam, stable = floquet_multipliers(J)
-    tr = simulate(biped, controller, x, contact=c0, steps=cycle, **sim)
+    # one period recorded densely, so that work and power integrals over it are accurate
+    dense = {**sim, "max_step": min(sim.get("max_step", np.inf), 2e-3)}
+    tr = simulate(biped, controller, x, contact=c0, steps=cycle, **dense)
     return FixedPoint(x, c0, cycle, float(np.abs(r).max()), it, J, lam, stable, tr)

@@ -108,3 +108,35 @@ def test_theta_dot_star_formula(level):
     N = dissipation_matrix(level, 0.40)
     assert abs(eq.theta_dot_star - math.sqrt(2 * eq.delta_e / (N[0, 0] + 2 * N[0, 1] + N[1, 1]))) < 1e-14
     assert abs(theta_dot_star(level, 0.40, 1.50) - math.sqrt(3.0 / N.sum())) < 1e-14
+
+
+def test_analyze_vpdw_cli_reports_the_rimless_wheel_principle(capsys):
+    """The dominant Floquet multiplier of the constrained compass gait is ε (Eq. 29)."""
+    import json
+
+    from pinbiped.cli import main
+
+    assert main(["analyze", "compass", "--controller", "vpdw", "--coupled", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    for key in ("fixed_point", "period", "specific_resistance", "zmp_range", "multipliers", "theta_dot_star_eq19", "epsilon", "delta_e"):
+        assert key in doc
+    assert doc["slope"] == 0.0 and doc["stable"]
+    assert abs(doc["max_abs_multiplier"] - doc["epsilon"]) < 1e-4
+    assert abs(doc["theta_dot_pre_simulated"] / doc["theta_dot_star_eq19"] - 1) < 1e-6
+    assert doc["specific_resistance"] > math.tan(0.02)
+
+
+def test_paper_example_regenerates_every_figure(tmp_path):
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    path = Path(__file__).parents[1] / "examples" / "compass_vpdw.py"
+    spec = importlib.util.spec_from_file_location("compass_vpdw", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--out", str(tmp_path), "--grid", "3"]) == 0
+    for k in ("05_ellipse", "06_vpdw", "07_stick", "08_return_map", "09_zmp", "10_step_periods", "11_stable_domain"):
+        assert (tmp_path / f"fig{k}.png").stat().st_size > 10_000
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert abs(float(summary["specific resistance (§7.2.2)"]["pinbiped"]) - 0.0333) < 0.0007

@@ -183,9 +183,7 @@ def has_visuals(urdf) -> bool:
     return any(link.visuals for link in urdf.robot.links)
 
 
-def draw_robot(
-    vis, biped: Biped, prefix: str, color: int, opacity: float = 1.0, visuals: bool | None = None
-) -> list[str]:
+def draw_robot(vis, biped: Biped, prefix: str, color: int, opacity: float = 1.0, visuals: bool | None = None) -> list[str]:
     """Create the robot under ``prefix``: its URDF visuals when it has some (``visuals=None``) or
     when asked, else (or with ``visuals=False``) the stick figure. Returns the link nodes' paths."""
     urdf = load_urdf(biped.urdf_path)
@@ -286,9 +284,7 @@ def gait_scene(
     n_frames = 0
     for w, (biped, _traj, _times, states) in enumerate(per_walk):
         prefix = f"walk_{w}"
-        paths = draw_robot(
-            vis, biped, prefix, COLORS[w % len(COLORS)], 0.45 if (ghost and w > 0) else 1.0, False if stick else None
-        )
+        paths = draw_robot(vis, biped, prefix, COLORS[w % len(COLORS)], 0.45 if (ghost and w > 0) else 1.0, False if stick else None)
         offset = _translation([0.0, w * side_by_side, 0.0])
         for k, (c, q, sx) in enumerate(states):
             poses = link_poses(biped, c, q, sx)
