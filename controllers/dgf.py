@@ -117,18 +117,19 @@ class GeneratingFunctions:
         y0, y1 = Y[:-1].reshape(-1, 2, 2, n, n), Y[1:].reshape(-1, 2, 2, n, n)
         d0, d1 = dY[:-1].reshape(-1, 2, 2, n, n) * self.h, dY[1:].reshape(-1, 2, 2, n, n) * self.h
         poly = np.stack([y0, d0, 3 * (y1 - y0) - 2 * d0 - d1, 2 * (y0 - y1) + d0 + d1], axis=1)  # (k, 4, pair, 2, n, n)
-        # coefficient-major tables, one per pair: (4 coefficients, intervals, Z/Y, n, n)
-        self._poly_f = np.ascontiguousarray(poly[:, :, 0].transpose(1, 0, 2, 3, 4))
-        self._poly_b = np.ascontiguousarray(poly[:, :, 1].transpose(1, 0, 2, 3, 4))
+        # coefficient-major tables (4 coefficients, intervals, n, n): Z3f, Y3f, Z3b, Y3b
+        self._tables = [np.ascontiguousarray(poly[:, :, p, j].transpose(1, 0, 2, 3)) for p in range(2) for j in range(2)]
 
-    def _interp(self, table: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """(Z, Y) of one pair at elapsed times s: (len(s), 2, n, n), cubic Hermite."""
+    def _locate(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if s.size and (s.min() < -1e-12 or s.max() > self.T + 1e-12):
             raise PinbipedError(f"time outside the precomputed horizon [0, {self.T}] s")
         x = np.clip(s, 0.0, self.T) * (1.0 / self.h)
-        k = np.minimum(x.astype(np.intp), table.shape[1] - 1)
-        u = (x - k)[:, None, None, None]
-        c = table[:, k]
+        k = np.minimum(x.astype(np.intp), self._tables[0].shape[1] - 1)
+        return k, (x - k)[:, None, None]
+
+    def _interp(self, which: int, k: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Matrix ``which`` (0 Z3f, 1 Y3f, 2 Z3b, 3 Y3b) on intervals k at local times u, cubic Hermite."""
+        c = self._tables[which][:, k]
         out = c[3] * u
         out += c[2]
         out *= u
@@ -139,14 +140,14 @@ class GeneratingFunctions:
 
     def _pairs(self, t, t0, tf):
         """Z3f, Y3f at t - t0 and Z3b, Y3b at tf - t."""
-        F = self._interp(self._poly_f, t - t0)
-        Bk = self._interp(self._poly_b, tf - t)
-        return F[:, 0], F[:, 1], Bk[:, 0], Bk[:, 1]
+        kf, uf = self._locate(t - t0)
+        kb, ub = self._locate(tf - t)
+        return self._interp(0, kf, uf), self._interp(1, kf, uf), self._interp(2, kb, ub), self._interp(3, kb, ub)
 
     def coefficients(self, s) -> np.ndarray:
         """(len(s), 4, n, n): Z3f, Y3f, Z3b, Y3b at elapsed times s in [0, T]."""
-        s = np.atleast_1d(np.asarray(s, dtype=float))
-        return np.concatenate([self._interp(self._poly_f, s), self._interp(self._poly_b, s)], axis=1)
+        k, u = self._locate(np.atleast_1d(np.asarray(s, dtype=float)))
+        return np.stack([self._interp(j, k, u) for j in range(4)], axis=1)
 
     def trajectory(self, x0, xf, t0: float, tf: float, t) -> tuple[np.ndarray, np.ndarray]:
         """Eq. 21: optimal states (len(t), n) and inputs (len(t), m) on [t0, tf] for x(t0) = x0,
@@ -221,8 +222,15 @@ def paper_plan() -> tuple[np.ndarray, list[StepTarget]]:
     """Hao et al. Eqs. 38-41: start at rest, 3 steps of 1.0 s, 4 of 0.8 s, step 4 twice as long."""
     a = (0.1, -0.1, 0.4, -0.4)
     b = (0.2, -0.2, 0.8, -0.8)
-    steps = [StepTarget(a, 1.0), StepTarget(a, 1.0), StepTarget(a, 1.0), StepTarget(b, 0.8), StepTarget(b, 0.8),
-             StepTarget(b, 0.8), StepTarget((0.0, 0.0, 0.0, 0.0), 0.8, impact=False)]
+    steps = [
+        StepTarget(a, 1.0),
+        StepTarget(a, 1.0),
+        StepTarget(a, 1.0),
+        StepTarget(b, 0.8),
+        StepTarget(b, 0.8),
+        StepTarget(b, 0.8),
+        StepTarget((0.0, 0.0, 0.0, 0.0), 0.8, impact=False),
+    ]
     return np.zeros(4), steps
 
 
@@ -251,19 +259,68 @@ def plan(biped: Biped, x_start, steps: list[StepTarget], contact: int = 0) -> li
 
 
 class DGFTracker:
-    """Eq. 30 on the nonlinear robot: u = Kθ (θ_ref - θ) + Kθ̇ (θ̇_ref - θ̇) + u_ref, the reference
-    of step k being the DGF solution of the plan's step k, timed from the real touchdown."""
+    """Eq. 30 on the nonlinear robot: u = Kθ (θ_ref - θ) + Kθ̇ (θ̇_ref - θ̇) + u_ref.
 
-    def __init__(self, biped: Biped, gf: GeneratingFunctions, steps: list[PlannedStep], Kp, Kd):
+    The reference of step k is the DGF solution towards the plan's x_f of step k in its step time,
+    timed from the real touchdown; it starts from the plan's x0 (as the paper tracks its plan), or
+    with ``replan`` from the measured post-impact state (an on-demand solution per step: touchdowns
+    stay on schedule, at the price of larger corrective torques). Touchdown is the simulator's guard.
+    The paper's terminal states graze the ground
+    (the swing foot's vertical velocity is zero there), so past the planned end the reference keeps
+    the terminal rates and accelerates the swing foot down at ``landing_accel`` [m/s²] along the
+    gradient of its height (rates stay continuous), making the strike transversal. The plans also
+    dip the swing foot below the ground before the planned touchdown (by up to a millimetre on the
+    0.8 s steps): crossings before ``window`` x the step time are scuffing, and a foot already
+    below the ground when the window opens touches down then.
+    """
+
+    def __init__(
+        self,
+        biped: Biped,
+        gf: GeneratingFunctions,
+        steps: list[PlannedStep],
+        Kp,
+        Kd,
+        replan: bool = False,
+        landing_accel: float = 2.0,
+        window: float = 0.98,
+    ):
         self.biped, self.gf, self.steps = biped, gf, steps
         self.Kp, self.Kd = np.diag(Kp), np.diag(Kd)
         self.S = [input_matrix(biped, c) for c in range(len(biped.contacts))]
+        self.replan, self.landing_accel, self.window = replan, landing_accel, window
+        self.x0: dict[tuple[int, int], np.ndarray] = {}  # (robot, step) -> measured start state
+        self.landing = [self._landing_direction(st) for st in steps]
 
-    def reference(self, k: int, s) -> tuple[np.ndarray, np.ndarray]:
-        """(x_ref, u_ref) of step k at times s [s] since the step began (held after its end)."""
-        st = self.steps[min(k, len(self.steps) - 1)]
-        s = np.clip(np.atleast_1d(s), 0.0, st.tf - st.t0)
-        return self.gf.trajectory(st.x0, st.xf, 0.0, st.tf - st.t0, s)
+    def _landing_direction(self, st: PlannedStep) -> np.ndarray | None:
+        """View-angle direction that lowers the swing contact at unit speed, at x_f."""
+        if st.x_next is None:
+            return None
+        cm = self.biped.contacts[st.contact]
+        q, _ = self.biped.from_view(st.contact, st.xf)
+        fid = cm.model.getFrameId(self.biped.spec.contacts[cm.others[0]], pin.BODY)
+        pin.computeJointJacobians(cm.model, cm.data, q)
+        pin.updateFramePlacements(cm.model, cm.data)
+        dz_dq = pin.getFrameJacobian(cm.model, cm.data, fid, pin.LOCAL_WORLD_ALIGNED)[2]
+        grad = dz_dq @ np.linalg.inv(cm.view_P)  # dz/dθ
+        return -grad / (grad @ grad)
+
+    def reference(self, k: int, s, robot: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """(x_ref, u_ref) of step k at times s [s] since the step began."""
+        k = min(k, len(self.steps) - 1)
+        st = self.steps[k]
+        T = st.tf - st.t0
+        x0 = self.x0.get((robot, k), st.x0) if self.replan else st.x0
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        x, u = self.gf.trajectory(x0, st.xf, 0.0, T, np.clip(s, 0.0, T))
+        late = s > T
+        d = self.landing[k]
+        if late.any() and d is not None:
+            n = self.biped.nq
+            dt = (s[late] - T)[:, None]
+            x[late, :n] += dt * x[late, n:] + 0.5 * self.landing_accel * dt**2 * d
+            x[late, n:] += self.landing_accel * dt * d
+        return x, u
 
     def torque(self, t, q, v, phase):
         tau = np.empty_like(v)
@@ -271,10 +328,131 @@ class DGFTracker:
         for j in range(q.shape[1]):
             c = int(phase.contact[j])
             x = self.biped.to_view(c, q[:, j], v[:, j])
-            xr, ur = self.reference(int(phase.step[j]), phase.t_step[j])
+            xr, ur = self.reference(int(phase.step[j]), phase.t_step[j], int(phase.robot[j]))
             u = self.Kp @ (xr[0, :n] - x[:n]) + self.Kd @ (xr[0, n:] - x[n:]) + ur[0]
             tau[:, j] = self.S[c] @ u
         return tau
 
     def on_impact(self, robot, event):
-        pass
+        self.x0[(robot, event.step + 1)] = np.asarray(event.x_post, dtype=float)
+
+    def touchdown_window(self, robot: int, step: int) -> float:
+        """Earliest touchdown of step k: ``window`` of its planned time (the knee-less compass
+        scuffs before; the paper ignores ground contact); never for a final stop."""
+        k = min(step, len(self.steps) - 1)
+        st = self.steps[k]
+        return np.inf if st.x_next is None else self.window * (st.tf - st.t0)
+
+
+# ---------------------------------------------------------------------- the whole method
+@dataclass(frozen=True)
+class PlanSpec:
+    """A DGF walking plan. x_start: paper-coordinate start state; steps: targets; Q (diag), R (diag):
+    cost weights (Eq. 2); Kp, Kd: PD gains of Eq. 30; x_eq: linearisation point; T: horizon [s]
+    (default: the longest step); gravity [m/s²] (Hao et al.: 9.8)."""
+
+    x_start: tuple[float, ...]
+    steps: tuple[StepTarget, ...]
+    Q: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
+    R: tuple[float, ...] = (10.0, 1.0)
+    Kp: tuple[float, ...] = (100.0, 50.0)
+    Kd: tuple[float, ...] = (50.0, 20.0)
+    T: float | None = None
+    gravity: float = 9.8
+
+
+def paper_spec() -> PlanSpec:
+    """Hao et al. §IV: Q = I, R = diag(10, 1), Kθ = diag(100, 50), Kθ̇ = diag(50, 20), Eqs. 38-41."""
+    x0, steps = paper_plan()
+    return PlanSpec(tuple(x0), tuple(steps))
+
+
+def load_plan(path) -> PlanSpec:
+    """A plan from TOML: start = [...], Q, R, Kp, Kd (diagonals), T, gravity, and [[step]] tables
+    with xf = [...], duration = s, impact = true|false."""
+    import tomllib
+    from pathlib import Path
+
+    try:
+        data = tomllib.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise PinbipedError(f"plan file not found: {path}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise PinbipedError(f"plan {path}: not valid TOML ({exc})") from None
+    allowed = {"start", "step", "Q", "R", "Kp", "Kd", "T", "gravity"}
+    bad = sorted(set(data) - allowed)
+    if bad:
+        raise PinbipedError(f"plan {path}: unknown key(s) {bad}; valid keys: {sorted(allowed)}")
+    if "start" not in data or "step" not in data:
+        raise PinbipedError(f"plan {path}: needs 'start = [...]' and at least one [[step]]")
+    steps = []
+    for i, st in enumerate(data["step"]):
+        if "xf" not in st or "duration" not in st:
+            raise PinbipedError(f"plan {path}: step {i + 1} needs xf and duration")
+        steps.append(StepTarget(tuple(float(v) for v in st["xf"]), float(st["duration"]), bool(st.get("impact", True))))
+    kw = {k: tuple(float(v) for v in data[k]) for k in ("Q", "R", "Kp", "Kd") if k in data}
+    return PlanSpec(tuple(float(v) for v in data["start"]), tuple(steps), T=data.get("T"), gravity=float(data.get("gravity", 9.8)), **kw)
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """Everything the DGF run produced: the plan, its precomputed generating functions, the
+    tracked nonlinear walk and per-step numbers (``steps``: dicts for JSON)."""
+
+    planned: list
+    gf: GeneratingFunctions
+    tracker: DGFTracker
+    trajectory: object
+    steps: list
+    verify_error: float
+    on_demand_us: float
+
+
+def run_plan(biped: Biped, spec: PlanSpec, samples: int = 100) -> PlanResult:
+    """Linearise, precompute, plan all steps through the impact map, track on the nonlinear robot."""
+    from pinbiped import simulate
+
+    n = biped.nq
+    if len(spec.x_start) != 2 * n:
+        raise PinbipedError(f"plan start state needs {2 * n} numbers for {biped.name}, got {len(spec.x_start)}")
+    A, B = linearize(biped, 0)
+    if len(spec.R) != B.shape[1] or len(spec.Q) != 2 * n:
+        raise PinbipedError(f"plan weights: Q needs {2 * n} and R {B.shape[1]} diagonal entries")
+    T = spec.T or max(s.duration for s in spec.steps)
+    gf = GeneratingFunctions(A, B, np.diag(spec.Q), np.diag(spec.R), T)
+    planned = plan(biped, spec.x_start, list(spec.steps))
+    tracker = DGFTracker(biped, gf, planned, spec.Kp, spec.Kd)
+    tr = simulate(biped, tracker, spec.x_start, contact=0, steps=len(spec.steps), t_max=planned[-1].tf, max_step=5e-3)
+    # on-demand cost and the independent check, on the plan's own boundary conditions
+    times, errs = [], []
+    for st in planned:
+        t = np.linspace(st.t0, st.tf, samples)
+        t1 = time.perf_counter()
+        x, u = gf.trajectory(st.x0, st.xf, st.t0, st.tf, t)
+        times.append(time.perf_counter() - t1)
+        xe, ue = tpbvp_expm(A, B, np.diag(spec.Q), np.diag(spec.R), st.x0, st.xf, st.t0, st.tf, t)
+        errs.append(max(np.abs(x - xe).max(), np.abs(u - ue).max()))
+    rows = []
+    for k, st in enumerate(planned):
+        idx = np.flatnonzero(tr.step == k)
+        if idx.size == 0:
+            break
+        X = np.array([biped.to_view(int(c), q, v) for c, q, v in zip(tr.contact[idx], tr.q[idx], tr.v[idx])])
+        s = tr.t[idx] - tr.t[idx[0]]
+        xr, ur = tracker.reference(k, s)
+        within = s <= st.tf - st.t0  # the planned step time (not the landing past its end)
+        U = np.array([np.linalg.lstsq(tracker.S[int(c)], tau, rcond=None)[0] for c, tau in zip(tr.contact[idx], tr.tau[idx])])
+        rows.append(
+            {
+                "x0": st.x0.tolist(),
+                "xf": st.xf.tolist(),
+                "t0": st.t0,
+                "tf": st.tf,
+                "t_start_real": float(tr.t[idx[0]]),
+                "t_end_real": float(tr.t[idx[-1]]),
+                "max_abs_u": np.abs(U).max(axis=0).tolist(),
+                "max_abs_u_ref": np.abs(ur).max(axis=0).tolist(),
+                "max_tracking_error": float(np.abs(X - xr)[within].max()),
+            }
+        )
+    return PlanResult(planned, gf, tracker, tr, rows, float(max(errs)), float(np.median(times) * 1e6))

@@ -296,6 +296,49 @@ def cmd_analyze(args) -> int:
     return 0
 
 
+def cmd_plan(args) -> int:
+    """Hao et al.'s double generating function planner: plan, track, report."""
+    from controllers.dgf import load_plan, paper_spec, run_plan
+
+    from .robot import Biped
+
+    spec = load_plan(args.plan) if args.plan else paper_spec()
+    biped = Biped.from_urdf(args.robot, slope=args.slope if args.slope is not None else 0.0, gravity=spec.gravity)
+    res = run_plan(biped, spec)
+    tr = res.trajectory
+    max_u = np.max([s["max_abs_u"] for s in res.steps], axis=0).tolist()
+    doc = {
+        "robot": biped.name,
+        "method": "dgf",
+        "status": tr.status,
+        "reason": tr.reason,
+        "steps": [
+            {k: s[k] for k in ("x0", "xf", "t0", "tf", "max_abs_u", "max_tracking_error", "t_start_real", "t_end_real")} for s in res.steps
+        ],
+        "max_abs_u": max_u,
+        "precompute_s": res.gf.precompute_seconds,
+        "on_demand_us_per_step": res.on_demand_us,
+        "verify_error": res.verify_error,
+        "integrations": res.gf.integrations,
+    }
+    if args.out:
+        tr.save(args.out)
+    _show(args, [(biped, tr)], "pinbiped: DGF plan")
+    if args.json:
+        _print_json(doc)
+    else:
+        rows = [
+            [i + 1, s["t0"], s["tf"], s["t_end_real"], " ".join(f"{v:.2f}" for v in s["max_abs_u"]), s["max_tracking_error"]]
+            for i, s in enumerate(res.steps)
+        ]
+        print(_table(rows, ["step", "t0 [s]", "tf [s]", "touchdown [s]", "max |u| [N m]", "max track err"]))
+        print(
+            f"precompute {res.gf.precompute_seconds:.3f} s, on demand {res.on_demand_us:.0f} µs per step (100 samples), "
+            f"agreement with the Hamiltonian-exponential solution {res.verify_error:.1e}; walk: {tr.status} ({tr.reason})"
+        )
+    return 0 if tr.status == "ok" else 1
+
+
 def cmd_demo(args) -> int:
     """Asano & Luo's VPDW gait on the bundled compass (Table I): numbers, figures, viewer page."""
     from pathlib import Path
@@ -369,6 +412,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--robot", default=None, help="robot name or URDF (default: the one recorded in the file)")
     _view_args(p)
     p.set_defaults(func=cmd_view)
+
+    p = sub.add_parser("plan", help="plan optimal steps and track them on the nonlinear robot")
+    p.add_argument("method", choices=["dgf"], help="dgf: Hao, Fujimoto & Hayakawa's double generating function method")
+    p.add_argument("robot", help="bundled robot name or a .urdf path")
+    p.add_argument("--plan", default=None, metavar="FILE.toml", help="the plan (default: the paper's seven steps, Eqs. 38-41)")
+    p.add_argument("--slope", type=float, default=None, help="ground slope [rad] (default 0: level)")
+    p.add_argument("--out", default=None, help="write the tracked walk to FILE.npz")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    _view_args(p)
+    p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("demo", help="the main job on bundled defaults")
     p.add_argument("--steps", type=int, default=8, help="number of steps (default 8)")

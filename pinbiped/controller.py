@@ -37,3 +37,6 @@ class Controller(Protocol):
     # Optional: ``explain(robot) -> str | None``. A controller that cannot compute a torque (a
     # singular law) returns NaN for that robot; the simulator ends the robot's run with status
     # 'error' and, as its reason, what ``explain`` says.
+    # Optional: ``touchdown_window(robot, step) -> float | None``: the earliest time into the step
+    # [s] at which a touchdown counts (a planner that knows when it lands; None: the spec's guard).
+    # A swing contact already at or below the ground when the window opens touches down then.

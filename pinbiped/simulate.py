@@ -180,6 +180,35 @@ def simulate_batch(
         samples[b].append((tb, xb[:n].copy(), xb[n:].copy(), tau, int(contact[b]), int(step[b]), float(stance_x[b])))
 
     changed = [True]  # the active set, a contact, step or step start changed: rebuild the rhs
+    window = getattr(ctrl, "touchdown_window", None)
+
+    def earliest(b) -> float:
+        """Earliest time into the current step at which robot b may touch down [s]."""
+        w = window(int(b), int(step[b])) if window is not None else None
+        return guard.min_step_time if w is None else max(guard.min_step_time, w)
+
+    def _window_touchdowns(cols, tc, hc, Xc, K, xs, zs, hit):
+        """Robots whose touchdown window opens within this step while a swing contact is already
+        at or below the ground ahead of the stance point touch down at the window's opening."""
+        for j, b in enumerate(cols):
+            if hit[j]:
+                continue
+            w = window(int(b), int(step[b]))
+            if w is None:
+                continue
+            ts0, ts1 = tc[j] - t_start[b], tc[j] + hc[j] - t_start[b]
+            if not (ts0 < w <= ts1):
+                continue
+            hw = np.array([w - ts0])
+            cb = np.array([b])
+            Xw, _ = rk_step(m, rhs(cb), tc[j : j + 1], Xc[:, j : j + 1], hw, K[0][:, j : j + 1])
+            px, pz, _ = heights(cb, Xw)
+            down = np.flatnonzero((pz[:, 0] <= 0) & (px[:, 0] >= guard.min_step_length))
+            if down.size:
+                pending[b] = (Xw[:, 0], tc[j] + hw[0], int(down[0]))
+                hit[j] = True
+
+    pending: dict[int, tuple] = {}
 
     def finish(b, st, why):
         changed[0] = True
@@ -243,16 +272,33 @@ def simulate_batch(
         hit = cross.any(axis=0)
         t_new = tc + hc
         X_acc = Xn.copy()
+        if window is not None:  # the controller's touchdown window opens in this step, foot already down
+            _window_touchdowns(cols, tc, hc, Xc, K, xs, zs, hit)
         if hit.any():
             hi_idx = np.flatnonzero(hit)
-            frac = np.where(cross[:, hi_idx], zp[:, hi_idx] / (zp[:, hi_idx] - zs[:, hi_idx]), np.inf)
+            frac = np.where(cross[:, hi_idx], zp[:, hi_idx] / (zp[:, hi_idx] - np.where(cross[:, hi_idx], zs[:, hi_idx], 0.0)), np.inf)
             which = np.argmin(frac, axis=0)
             sub = cols[hi_idx]
-            f_sub = rhs(sub)
-            k0_sub = K[0][:, hi_idx]
-            X_e, h_e = _locate(
-                m, f_sub, tc[hi_idx], Xc[:, hi_idx], Xn[:, hi_idx], hc[hi_idx], k0_sub, which, lambda XX, s=sub: rates(s, XX)
-            )
+            located = np.array([b not in pending for b in sub])
+            X_e = np.empty((2 * n, sub.size))
+            h_e = np.empty(sub.size)
+            if located.any():
+                li = hi_idx[located]
+                Xl, hl = _locate(
+                    m,
+                    rhs(cols[li]),
+                    tc[li],
+                    Xc[:, li],
+                    Xn[:, li],
+                    hc[li],
+                    K[0][:, li],
+                    which[located],
+                    lambda XX, s=cols[li]: rates(s, XX),
+                )
+                X_e[:, located], h_e[located] = Xl, hl
+            for j in np.flatnonzero(~located):
+                Xw, tw, kw = pending.pop(int(sub[j]))
+                X_e[:, j], h_e[j], which[j] = Xw, tw - tc[hi_idx[j]], kw
             xe, ze, _ = heights(sub, X_e)
             for j, b in enumerate(sub):
                 k = which[j]
@@ -266,7 +312,7 @@ def simulate_batch(
                     finish(b, "fell", f"{biped.spec.contacts[c_new]} hit the ground behind the stance point at t = {te:.4f} s")
                     hit[hi_idx[j]] = False
                     continue
-                if x_c < guard.min_step_length or te - t_start[b] < guard.min_step_time:
+                if x_c < guard.min_step_length or te - t_start[b] < earliest(b):
                     hit[hi_idx[j]] = False  # scuffing or too early: not a touchdown
                     continue
                 X[:, b] = X_e[:, j]

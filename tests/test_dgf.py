@@ -1,0 +1,160 @@
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from controllers.dgf import (
+    GeneratingFunctions,
+    cost,
+    linearize,
+    paper_plan,
+    paper_spec,
+    plan,
+    run_plan,
+    tpbvp_expm,
+)
+from pinbiped import Biped, PinbipedError
+
+Q, R = np.eye(4), np.diag([10.0, 1.0])
+
+
+@pytest.fixture(scope="module")
+def hao():
+    b = Biped.from_urdf("compass", slope=0.0, gravity=9.8)
+    A, B = linearize(b)
+    return b, A, B, GeneratingFunctions(A, B, Q, R, 1.0)
+
+
+def test_linearisation_equals_finite_differences_and_the_paper(hao):
+    b, A, B, _ = hao
+    cm = b.contacts[0]
+    f0 = np.zeros(4)
+
+    def f(x, u):
+        q, v = b.from_view(0, x)
+        a = pin.aba(cm.model, cm.data, q, v, u)
+        return np.r_[x[2:], cm.view_P @ a]
+
+    eps = 1e-6
+    Afd = np.array([(f(f0 + eps * e, np.zeros(2)) - f(f0 - eps * e, np.zeros(2))) / (2 * eps) for e in np.eye(4)]).T
+    Bfd = np.array([(f(f0, eps * e) - f(f0, -eps * e)) / (2 * eps) for e in np.eye(2)]).T
+    np.testing.assert_allclose(A, Afd, atol=1e-6)
+    np.testing.assert_allclose(B, Bfd, atol=1e-6)
+    # Hao et al. Eqs. 28-29 as printed
+    m, mH, l, a, bb, g = 5.0, 10.0, 1.0, 0.5, 0.5, 9.8
+    d = mH * l**2 + m * a**2
+    A_p = np.array(
+        [
+            [0, 0, 1, 0],
+            [0, 0, 0, 1],
+            [g * (mH * l + m * a + m * l) / d, -m * g * l / d, 0, 0],
+            [g * l * (mH * l + m * a + m * l) / (bb * d), -g * (mH * l**2 + m * a**2 + m * l**2) / (bb * d), 0, 0],
+        ]
+    )
+    B_p = np.array(
+        [[0, 0], [0, 0], [1 / d, (l - bb) / (bb * d)], [l / (bb * d), (mH * l**2 + m * a**2 + m * l**2 - m * bb * l) / (m * bb**2 * d)]]
+    )
+    np.testing.assert_allclose(A, A_p, atol=1e-12)
+    np.testing.assert_allclose(B, B_p, atol=1e-12)
+
+
+def test_eq21_meets_boundary_conditions_and_matches_independent_solution(hao):
+    b, A, B, gf = hao
+    rng = np.random.default_rng(40)
+    for _ in range(5):
+        x0, xf = rng.uniform(-0.3, 0.3, 4), rng.uniform(-0.3, 0.3, 4)
+        t0 = rng.uniform(0, 2)
+        tf = t0 + rng.uniform(0.3, 1.0)
+        t = np.linspace(t0, tf, 60)
+        x, u = gf.trajectory(x0, xf, t0, tf, t)
+        assert np.abs(x[0] - x0).max() < 1e-9 and np.abs(x[-1] - xf).max() < 1e-9
+        xe, ue = tpbvp_expm(A, B, Q, R, x0, xf, t0, tf, t)
+        assert np.abs(x - xe).max() < 1e-8 and np.abs(u - ue).max() < 1e-8
+
+
+def test_solution_satisfies_the_hamiltonian_equations(hao):
+    """ẋ = A x + B u, λ̇ = -Q x - Aᵀ λ, u = -R⁻¹Bᵀλ (Eqs. 5-6), checked by central differences."""
+    b, A, B, gf = hao
+    x0, xf = np.zeros(4), np.array([0.1, -0.1, 0.4, -0.4])
+    t = np.linspace(0.1, 0.9, 9)
+    h = 1e-5
+    x, u = gf.trajectory(x0, xf, 0.0, 1.0, t)
+    lam = gf.costate(x0, xf, 0.0, 1.0, t)
+    xp, _ = gf.trajectory(x0, xf, 0.0, 1.0, t + h)
+    xm, _ = gf.trajectory(x0, xf, 0.0, 1.0, t - h)
+    lp, lm = gf.costate(x0, xf, 0.0, 1.0, t + h), gf.costate(x0, xf, 0.0, 1.0, t - h)
+    np.testing.assert_allclose((xp - xm) / (2 * h), x @ A.T + u @ B.T, atol=1e-6)
+    np.testing.assert_allclose((lp - lm) / (2 * h), -(x @ Q.T) - lam @ A, atol=1e-6)
+    np.testing.assert_allclose(u, -lam @ np.linalg.solve(R, B.T).T, atol=1e-12)
+
+
+def test_optimal_inputs_beat_admissible_alternatives(hao):
+    """Other controls meeting the same boundary conditions (optima of other weights, and mixes
+    with the optimum, which stay admissible by linearity) cost more under (Q, R)."""
+    b, A, B, gf = hao
+    x0, xf, t = np.zeros(4), np.array([0.1, -0.1, 0.4, -0.4]), np.linspace(0, 1, 2001)
+    x, u = gf.trajectory(x0, xf, 0.0, 1.0, t)
+    J = cost(Q, R, t, x, u)
+    rng = np.random.default_rng(41)
+    for _ in range(5):
+        Q2, R2 = np.diag(rng.uniform(0.01, 10, 4)), np.diag(rng.uniform(0.1, 20, 2))
+        x2, u2 = tpbvp_expm(A, B, Q2, R2, x0, xf, 0.0, 1.0, t)
+        for alpha in (0.1, 0.5, 1.0):
+            xa, ua = x + alpha * (x2 - x), u + alpha * (u2 - u)
+            assert cost(Q, R, t, xa, ua) >= J - 1e-12
+
+
+def test_new_boundary_conditions_need_no_reintegration(hao):
+    b, A, B, gf = hao
+    before = gf.integrations
+    for k in range(20):
+        gf.trajectory(np.full(4, 0.01 * k), np.array([0.1, -0.1, 0.4, -0.4]), 0.0, 0.5 + 0.025 * k, np.linspace(0, 0.5, 50))
+    assert gf.integrations == before == 1
+
+
+def test_step_longer_than_the_horizon_is_refused(hao):
+    with pytest.raises(PinbipedError, match="step time"):
+        hao[3].trajectory(np.zeros(4), np.zeros(4), 0.0, 1.5, [0.0])
+
+
+def test_seven_step_plan_chains_impacts_and_tracks(hao):
+    b, A, B, gf = hao
+    x_start, targets = paper_plan()
+    steps = plan(b, x_start, targets)
+    assert len(steps) == 7 and steps[-1].x_next is None
+    np.testing.assert_allclose(steps[1].x0, [-0.1, 0.1, 0.4717541, 0.5247008], atol=1e-6)  # Eq. 37, not Eq. 41 as printed
+    np.testing.assert_allclose(steps[4].x0, [-0.2, 0.2, 0.8503008, 0.7663577], atol=1e-6)
+    res = run_plan(b, paper_spec())
+    assert res.trajectory.status == "ok" and len(res.trajectory.events) == 6
+    assert res.verify_error < 1e-8
+    for s, st in zip(res.steps, steps):
+        assert abs(s["t_start_real"] - st.t0) < 0.5
+    assert max(max(s["max_abs_u"]) for s in res.steps) < 15.0  # the paper: not larger than 15 N m
+    assert min(s["max_tracking_error"] for s in res.steps) < 0.02
+
+
+def test_plan_cli_json_and_the_paper_example(tmp_path, capsys):
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    from pinbiped.cli import main
+
+    assert main(["plan", "dgf", "compass", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert len(doc["steps"]) == 7 and doc["integrations"] == 1 and doc["verify_error"] < 1e-8
+    for key in ("x0", "xf", "t0", "tf", "max_abs_u", "max_tracking_error"):
+        assert key in doc["steps"][0]
+    assert doc["on_demand_us_per_step"] > 0 and doc["precompute_s"] > 0
+    plan_file = tmp_path / "p.toml"
+    plan_file.write_text('start = [0, 0, 0, 0]\n[[step]]\nxf = [0.1, -0.1, 0.4, -0.4]\nduration = 1.0\n'
+                         '[[step]]\nxf = [0, 0, 0, 0]\nduration = 1.0\nimpact = false\n')
+    assert main(["plan", "dgf", "compass", "--plan", str(plan_file), "--json"]) == 0
+    assert len(json.loads(capsys.readouterr().out)["steps"]) == 2
+    plan_file.write_text("start = [0, 0]\n")
+    assert main(["plan", "dgf", "compass", "--plan", str(plan_file)]) == 2
+    path = Path(__file__).parents[1] / "examples" / "compass_dgf.py"
+    spec = importlib.util.spec_from_file_location("compass_dgf", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--out", str(tmp_path)]) == 0
+    assert (tmp_path / "fig03_states_inputs.png").stat().st_size > 10_000 and (tmp_path / "fig04_phase.png").exists()
