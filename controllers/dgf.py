@@ -19,6 +19,7 @@ import math
 import time
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import pinocchio as pin
 import scipy.linalg
@@ -69,7 +70,8 @@ def linearize(biped: Biped, contact: int = 0, x_eq=None, u_eq=None) -> tuple[np.
 # ---------------------------------------------------------------------- generating functions
 class GeneratingFunctions:
     """Z3f, Y3f, Z3b, Y3b of Theorem 1 on [0, T], integrated once (Radau, rtol 1e-12), kept on a
-    grid with their derivatives for cubic Hermite interpolation. ``integrations`` counts ODE solves."""
+    grid with their derivatives as cubic Hermite tables; Eq. 21 is evaluated by a compiled kernel
+    (numba). ``integrations`` counts ODE solves."""
 
     def __init__(self, A, B, Q, R, T: float, n_grid: int = 4001, rtol: float = 1e-12, atol: float = 1e-14):
         self.A, self.B, self.Q, self.R = (np.asarray(M, dtype=float) for M in (A, B, Q, R))
@@ -117,61 +119,89 @@ class GeneratingFunctions:
         y0, y1 = Y[:-1].reshape(-1, 2, 2, n, n), Y[1:].reshape(-1, 2, 2, n, n)
         d0, d1 = dY[:-1].reshape(-1, 2, 2, n, n) * self.h, dY[1:].reshape(-1, 2, 2, n, n) * self.h
         poly = np.stack([y0, d0, 3 * (y1 - y0) - 2 * d0 - d1, 2 * (y0 - y1) + d0 + d1], axis=1)  # (k, 4, pair, 2, n, n)
-        # coefficient-major tables (4 coefficients, intervals, n, n): Z3f, Y3f, Z3b, Y3b
-        self._tables = [np.ascontiguousarray(poly[:, :, p, j].transpose(1, 0, 2, 3)) for p in range(2) for j in range(2)]
-
-    def _locate(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        if s.size and (s.min() < -1e-12 or s.max() > self.T + 1e-12):
-            raise PinbipedError(f"time outside the precomputed horizon [0, {self.T}] s")
-        x = np.clip(s, 0.0, self.T) * (1.0 / self.h)
-        k = np.minimum(x.astype(np.intp), self._tables[0].shape[1] - 1)
-        return k, (x - k)[:, None, None]
-
-    def _interp(self, which: int, k: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """Matrix ``which`` (0 Z3f, 1 Y3f, 2 Z3b, 3 Y3b) on intervals k at local times u, cubic Hermite."""
-        c = self._tables[which][:, k]
-        out = c[3] * u
-        out += c[2]
-        out *= u
-        out += c[1]
-        out *= u
-        out += c[0]
-        return out
-
-    def _pairs(self, t, t0, tf):
-        """Z3f, Y3f at t - t0 and Z3b, Y3b at tf - t."""
-        kf, uf = self._locate(t - t0)
-        kb, ub = self._locate(tf - t)
-        return self._interp(0, kf, uf), self._interp(1, kf, uf), self._interp(2, kb, ub), self._interp(3, kb, ub)
-
-    def coefficients(self, s) -> np.ndarray:
-        """(len(s), 4, n, n): Z3f, Y3f, Z3b, Y3b at elapsed times s in [0, T]."""
-        k, u = self._locate(np.atleast_1d(np.asarray(s, dtype=float)))
-        return np.stack([self._interp(j, k, u) for j in range(4)], axis=1)
+        # one table (matrix Z3f/Y3f/Z3b/Y3b, interval, coefficient, n, n) for the compiled Eq. 21
+        self._table = np.ascontiguousarray(poly.reshape(poly.shape[0], 4, 4, n, n).transpose(2, 0, 1, 3, 4))
 
     def trajectory(self, x0, xf, t0: float, tf: float, t) -> tuple[np.ndarray, np.ndarray]:
         """Eq. 21: optimal states (len(t), n) and inputs (len(t), m) on [t0, tf] for x(t0) = x0,
         x(tf) = xf. Needs 0 < tf - t0 <= T; PinbipedError if [Z3b - Z3f] is singular."""
-        x0, xf, t = np.asarray(x0, dtype=float), np.asarray(xf, dtype=float), np.atleast_1d(np.asarray(t, dtype=float))
+        x0, xf, t = np.asarray(x0, dtype=float), np.asarray(xf, dtype=float), np.asarray(t, dtype=float).reshape(-1)
         if not (0 < tf - t0 <= self.T + 1e-12):
             raise PinbipedError(f"step time {tf - t0:.6g} s must be in (0, T = {self.T}] s")
-        Zf, Yf, Zb, Yb = self._pairs(np.clip(t, t0, tf), t0, tf)
-        rhs = Yf @ x0 - Yb @ xf
-        try:
-            lam = np.linalg.solve(Zb - Zf, rhs[..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            raise PinbipedError("[Z3b - Z3f] is singular: the step time or weights make the problem ill-posed") from None
-        if not np.all(np.isfinite(lam)) or np.abs(lam).max() > 1e12:
+        x, lam, ok = _eq21(self._table, self.h, float(t0), float(tf), t, x0, xf)
+        if not ok:
             raise PinbipedError("[Z3b - Z3f] is singular: the step time or weights make the problem ill-posed")
-        x = -(Zf @ lam[..., None])[..., 0] - Yf @ x0
-        u = -(lam @ self._RinvBt_T)
-        return x, u
+        return x, -(lam @ self._RinvBt_T)
 
-    def costate(self, x0, xf, t0, tf, t) -> np.ndarray:
+    def costate(self, x0, xf, t0: float, tf: float, t) -> np.ndarray:
         """λ(t) of the same solution (for checks of the Hamiltonian equations)."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        Zf, Yf, Zb, Yb = self._pairs(np.clip(t, t0, tf), t0, tf)
-        return np.linalg.solve(Zb - Zf, (Yf @ np.asarray(x0) - Yb @ np.asarray(xf))[..., None])[..., 0]
+        t = np.asarray(t, dtype=float).reshape(-1)
+        return _eq21(self._table, self.h, float(t0), float(tf), t, np.asarray(x0, dtype=float), np.asarray(xf, dtype=float))[1]
+
+
+@numba.njit(cache=True)
+def _hermite_at(table, j, k, u, out):
+    c = table[j, k]
+    for a in range(out.shape[0]):
+        for b in range(out.shape[1]):
+            out[a, b] = c[0, a, b] + u * (c[1, a, b] + u * (c[2, a, b] + u * c[3, a, b]))
+
+
+@numba.njit(cache=True)
+def _eq21(table, h, t0, tf, t, x0, xf):
+    """Eq. 21 at every sample: Hermite tables, then (Z3f - Z3b) λ = Y3b x_tf - Y3f x0 by
+    Cholesky (Z3f ⪰ 0 ⪰ Z3b: positive definite), x = -Z3f λ - Y3f x0. Compiled: a handful of
+    microseconds per step instead of dozens of numpy calls."""
+    m, n = t.size, x0.size
+    last = table.shape[1] - 1
+    x = np.empty((m, n))
+    lam = np.empty((m, n))
+    Zf, Yf, Zb, Yb = np.empty((n, n)), np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
+    L = np.empty((n, n))
+    r = np.empty(n)
+    inv_h = 1.0 / h
+    for i in range(m):
+        ti = min(max(t[i], t0), tf)
+        q = (ti - t0) * inv_h
+        k = min(int(q), last)
+        _hermite_at(table, 0, k, q - k, Zf)
+        _hermite_at(table, 1, k, q - k, Yf)
+        q = (tf - ti) * inv_h
+        k = min(int(q), last)
+        _hermite_at(table, 2, k, q - k, Zb)
+        _hermite_at(table, 3, k, q - k, Yb)
+        for a in range(n):
+            acc = 0.0
+            for b in range(n):
+                acc += Yb[a, b] * xf[b] - Yf[a, b] * x0[b]
+            r[a] = acc
+        for a in range(n):  # Cholesky of Zf - Zb
+            for b in range(a + 1):
+                acc = Zf[a, b] - Zb[a, b]
+                for c in range(b):
+                    acc -= L[a, c] * L[b, c]
+                if a == b:
+                    if acc <= 0.0:
+                        return x, lam, False
+                    L[a, a] = np.sqrt(acc)
+                else:
+                    L[a, b] = acc / L[b, b]
+        for a in range(n):
+            acc = r[a]
+            for c in range(a):
+                acc -= L[a, c] * r[c]
+            r[a] = acc / L[a, a]
+        for a in range(n - 1, -1, -1):
+            acc = r[a]
+            for c in range(a + 1, n):
+                acc -= L[c, a] * lam[i, c]
+            lam[i, a] = acc / L[a, a]
+        for a in range(n):
+            acc = 0.0
+            for b in range(n):
+                acc -= Zf[a, b] * lam[i, b] + Yf[a, b] * x0[b]
+            x[i, a] = acc
+    return x, lam, True
 
 
 def tpbvp_expm(A, B, Q, R, x0, xf, t0, tf, t) -> tuple[np.ndarray, np.ndarray]:

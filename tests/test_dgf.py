@@ -146,8 +146,10 @@ def test_plan_cli_json_and_the_paper_example(tmp_path, capsys):
         assert key in doc["steps"][0]
     assert doc["on_demand_us_per_step"] > 0 and doc["precompute_s"] > 0
     plan_file = tmp_path / "p.toml"
-    plan_file.write_text('start = [0, 0, 0, 0]\n[[step]]\nxf = [0.1, -0.1, 0.4, -0.4]\nduration = 1.0\n'
-                         '[[step]]\nxf = [0, 0, 0, 0]\nduration = 1.0\nimpact = false\n')
+    plan_file.write_text(
+        "start = [0, 0, 0, 0]\n[[step]]\nxf = [0.1, -0.1, 0.4, -0.4]\nduration = 1.0\n"
+        "[[step]]\nxf = [0, 0, 0, 0]\nduration = 1.0\nimpact = false\n"
+    )
     assert main(["plan", "dgf", "compass", "--plan", str(plan_file), "--json"]) == 0
     assert len(json.loads(capsys.readouterr().out)["steps"]) == 2
     plan_file.write_text("start = [0, 0]\n")
