@@ -80,7 +80,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--batch", type=int, default=1024)
-    ap.add_argument("--rtol", type=float, default=1e-8, help="adaptive tolerance of the timed runs")
+    ap.add_argument("--rtol", type=float, default=3e-9, help="adaptive tolerance of the timed runs (error <= 1e-8)")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)

@@ -7,6 +7,7 @@ import argparse
 import json
 import math
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -339,6 +340,28 @@ def cmd_plan(args) -> int:
     return 0 if tr.status == "ok" else 1
 
 
+def cmd_sweep(args) -> int:
+    from .sweep import load_results, load_sweep, run_sweep, summary
+
+    spec = load_sweep(args.spec)
+    out = args.out or str(Path(args.spec).with_suffix("")) + "_results"
+    run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume, progress=not args.json)
+    res = summary(load_results(out))
+    if args.json:
+        _print_json({"out": out, **res})
+    else:
+        print(f"{res['points']} points: {res['walked']} walked, {res['stable']} stable; results in {out}/")
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from .sweep import plot_results
+
+    png = plot_results(args.result, args.png, args.x, args.y, args.contour)
+    print(f"figure written to {png}")
+    return 0
+
+
 def cmd_demo(args) -> int:
     """Asano & Luo's VPDW gait on the bundled compass (Table I): numbers, figures, viewer page."""
     from pathlib import Path
@@ -422,6 +445,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     _view_args(p)
     p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("sweep", help="run a parameter sweep (grid or random) on local processes or a Dask cluster")
+    p.add_argument("spec", help="sweep spec (TOML), see pinbiped.sweep")
+    p.add_argument("--out", default=None, help="result folder (default: SPEC_results)")
+    p.add_argument("--scheduler", default=None, help="local-dask, or tcp://HOST:PORT of a Dask scheduler (default: local processes)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    p.add_argument("--resume", action="store_true", help="skip the chunks already in the result folder")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("plot", help="draw a sweep result as a map (PNG)")
+    p.add_argument("result", help="a sweep result folder")
+    p.add_argument("--png", default=None, help="output file (default: RESULT/sweep.png)")
+    p.add_argument("--x", default=None, help="axis on x (default: the first varying one)")
+    p.add_argument("--y", default=None, help="axis on y (default: the second varying one)")
+    p.add_argument("--contour", default="period", help="quantity drawn as contours (default period)")
+    p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("demo", help="the main job on bundled defaults")
     p.add_argument("--steps", type=int, default=8, help="number of steps (default 8)")

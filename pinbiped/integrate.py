@@ -111,3 +111,34 @@ def next_step_size(h: np.ndarray, err: np.ndarray, order: int) -> np.ndarray:
     with np.errstate(divide="ignore"):
         factor = np.where(err == 0, 10.0, 0.9 * err ** (-1.0 / order))
     return h * np.clip(factor, 0.2, 5.0)
+
+
+_A_EXTRA = np.asarray(DOP853.A_EXTRA, dtype=float)
+_C_EXTRA = np.asarray(DOP853.C_EXTRA, dtype=float)
+_D = np.asarray(DOP853.D, dtype=float)
+
+
+def dense_output(f, t: np.ndarray, X: np.ndarray, h: np.ndarray, K: np.ndarray, X_new: np.ndarray) -> np.ndarray:
+    """DOP853's 7th-order continuous extension of an accepted step (3 more stages), as the
+    polynomial pieces F (7, 2n, B) that ``dense_eval`` evaluates (scipy's construction)."""
+    Kx = np.empty((16,) + X.shape)
+    Kx[:13] = K
+    flat = Kx.reshape(16, -1)
+    for s, (a, c) in enumerate(zip(_A_EXTRA, _C_EXTRA), start=13):
+        f(t + c * h, X + (a[:s] @ flat[:s]).reshape(X.shape) * h, Kx[s])
+    F = np.empty((7,) + X.shape)
+    dX = X_new - X
+    F[0] = dX
+    F[1] = h * Kx[0] - dX
+    F[2] = 2 * dX - h * (Kx[12] + Kx[0])
+    F[3:] = (_D @ flat).reshape((4,) + X.shape) * h
+    return F
+
+
+def dense_eval(F: np.ndarray, X: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """The continuous extension at step fractions x in [0, 1] (one per column)."""
+    y = np.zeros_like(X)
+    for i, Fi in enumerate(F[::-1]):
+        y += Fi
+        y *= x if i % 2 == 0 else 1 - x
+    return y + X

@@ -3,8 +3,9 @@
 One engine serves one robot or a batch: every robot is a column with its own time, step size,
 stance contact and status. Per integration step the whole batch costs one ``abaInParallel`` call
 per stage (per dynamics class present). A touchdown is the swing contact's height crossing zero
-downward ahead of the stance point, after ``min_step_time``; its time is located by regula falsi
-(Illinois) on the integrator's own step from the last accepted point, to 1e-12 m in height.
+downward ahead of the stance point, after ``min_step_time``; its time is located by Newton on the
+adaptive method's 7th-order continuous extension (RK4: on the integrator's own step), to 1e-12 m
+in height (or a tenth of atol, if larger).
 """
 
 from __future__ import annotations
@@ -17,11 +18,11 @@ from .controller import Controller, Phase
 from .dynamics import forward_dynamics
 from .errors import PinbipedError
 from .impact import impact
-from .integrate import error_norm, method, next_step_size, rk_step
+from .integrate import dense_eval, dense_output, error_norm, method, next_step_size, rk_step
 from .robot import Biped
 from .trajectory import Event, Trajectory
 
-HEIGHT_TOL = 1e-12  # [m] touchdown located to this height
+HEIGHT_TOL = 1e-12  # [m] touchdown located to this height, or to a tenth of atol if that is larger
 
 
 def simulate(
@@ -284,17 +285,17 @@ def simulate_batch(
             h_e = np.empty(sub.size)
             if located.any():
                 li = hi_idx[located]
-                Xl, hl = _locate(
-                    m,
-                    rhs(cols[li]),
-                    tc[li],
-                    Xc[:, li],
-                    Xn[:, li],
-                    hc[li],
-                    K[0][:, li],
-                    which[located],
-                    lambda XX, s=cols[li]: rates(s, XX),
-                )
+                f_li = rhs(cols[li])
+                tol = max(HEIGHT_TOL, 0.1 * atol)
+
+                def zf(XX, s=cols[li]):
+                    return rates(s, XX)
+
+                if m.adaptive:
+                    F = dense_output(f_li, tc[li], Xc[:, li], hc[li], K[:, :, li], Xn[:, li])
+                    Xl, hl = _locate_dense(F, Xc[:, li], hc[li], which[located], zf, tol)
+                else:
+                    Xl, hl = _locate(m, f_li, tc[li], Xc[:, li], Xn[:, li], hc[li], K[0][:, li], which[located], zf, tol)
                 X_e[:, located], h_e[located] = Xl, hl
             for j in np.flatnonzero(~located):
                 Xw, tw, kw = pending.pop(int(sub[j]))
@@ -390,7 +391,29 @@ def simulate_batch(
     return out
 
 
-def _locate(m, f, t, X, X1, h_hi, k0, which, zfun):
+def _locate_dense(F, X, h, which, zfun, tol):
+    """Step fractions where each column's chosen height crosses zero on DOP853's continuous
+    extension: Newton from the secant guess, bracketed; no further dynamics evaluations."""
+    cols = np.arange(X.shape[1])
+    lo, hi = np.zeros(X.shape[1]), np.ones(X.shape[1])
+    g0 = zfun(X)[0][which, cols]
+    g1 = zfun(dense_eval(F, X, hi))[0][which, cols]
+    x = np.clip(g0 / (g0 - g1), 0.0, 1.0)
+    Xe = X
+    for _ in range(40):
+        Xe = dense_eval(F, X, x)
+        g, dg = zfun(Xe)
+        g, dg = g[which, cols], dg[which, cols] * h
+        if np.all(np.abs(g) <= tol):
+            break
+        lo = np.where(g > 0, x, lo)
+        hi = np.where(g > 0, hi, x)
+        nxt = x - g / np.where(dg != 0, dg, -1.0)
+        x = np.where(np.abs(g) <= tol, x, np.where((nxt > lo) & (nxt < hi), nxt, 0.5 * (lo + hi)))
+    return Xe, x * h
+
+
+def _locate(m, f, t, X, X1, h_hi, k0, which, zfun, tol=HEIGHT_TOL):
     """Step sizes in (0, h_hi] at which each column's chosen height crosses zero, and the states.
 
     A cubic Hermite guess from both ends of the step, then Newton on the integrator's own step
@@ -414,13 +437,13 @@ def _locate(m, f, t, X, X1, h_hi, k0, which, zfun):
         Xe, _ = rk_step(m, f, t, X, he, k0)
         g, dg = zfun(Xe)
         g, dg = g[which, cols], dg[which, cols]
-        if np.all(np.abs(g) <= HEIGHT_TOL):
+        if np.all(np.abs(g) <= tol):
             break
         lo = np.where(g > 0, he, lo)
         hi = np.where(g > 0, hi, he)
         step = he - g / np.where(dg != 0, dg, -1.0)
         inside = (step > lo) & (step < hi)
-        he = np.where(np.abs(g) <= HEIGHT_TOL, he, np.where(inside, step, 0.5 * (lo + hi)))
+        he = np.where(np.abs(g) <= tol, he, np.where(inside, step, 0.5 * (lo + hi)))
     return Xe, he
 
 

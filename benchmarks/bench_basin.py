@@ -1,0 +1,76 @@
+"""Basin of attraction of the passive compass on a G x G grid of initial states (θ_stance, θ̇_stance
+after an impact; does it walk 20 steps?): points per second with the local sweep backend (batched
+chunks on all cores) vs the same points one at a time through ``simulate``. Target: >= 20x.
+Run: python benchmarks/bench_basin.py [--grid 64] [--json]"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pinbiped import Biped, simulate
+from pinbiped.sweep import load_results, parse_sweep, run_sweep
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--grid", type=int, default=64)
+    ap.add_argument("--serial-sample", type=int, default=48, help="points timed one at a time")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    g = args.grid
+    # the swing angle follows the stance one (a post-impact posture): x0.1 = -x0.0
+    spec = parse_sweep(
+        {
+            "name": "basin",
+            "robot": "compass",
+            "steps": 20,
+            "chunk": max(64, g * g // 8),
+            "axes": {"x0.0": [-0.4, -0.15, g], "x0.2": [0.6, 1.8, g]},
+            "tie": {"x0.1": ["x0.0", -1.0]},
+        }
+    )
+    out = Path(tempfile.mkdtemp()) / "basin"
+    t0 = time.perf_counter()
+    run_sweep(spec, out, progress=not args.json)
+    t_sweep = time.perf_counter() - t0
+    rows = load_results(out)
+    walked = sum(r["walked"] for r in rows)
+    biped = Biped.from_urdf("compass")
+    rng = np.random.default_rng(0)
+    pts = [spec.points()[i] for i in rng.choice(len(rows), args.serial_sample, replace=False)]
+    t0 = time.perf_counter()
+    for p in pts:
+        _, x = biped.default_state()
+        x = x.copy()
+        x[0], x[1], x[2] = p["x0.0"], -p["x0.0"], p["x0.2"]
+        simulate(biped, None, x, steps=20, rtol=1e-8, atol=1e-8, record=False)
+    t_serial = (time.perf_counter() - t0) / len(pts)
+    shutil.rmtree(out.parent, ignore_errors=True)
+    res = {
+        "points": len(rows),
+        "walked": walked,
+        "sweep_points_per_s": len(rows) / t_sweep,
+        "serial_points_per_s": 1 / t_serial,
+        "ratio": (len(rows) / t_sweep) * t_serial,
+        "target_ratio": 20,
+    }
+    if args.json:
+        print(json.dumps(res))
+    else:
+        print(
+            f"{g}x{g} basin: {walked} of {len(rows)} walk 20 steps; sweep {res['sweep_points_per_s']:.0f} pt/s, "
+            f"one at a time {res['serial_points_per_s']:.1f} pt/s: ratio {res['ratio']:.1f}x (target 20x)"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
