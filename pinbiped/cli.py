@@ -199,11 +199,11 @@ def _load_for(args):
     return Biped.from_urdf(args.robot, slope=slope)
 
 
-def analysis_report(biped, fp) -> dict:
+def analysis_report(biped, fp, mu: float | None = None) -> dict:
     """The JSON-able summary of a fixed point: gait, stability and energetics."""
     from .metrics import step_metrics, summary
 
-    m = summary(step_metrics(biped, fp.trajectory))
+    m = summary(step_metrics(biped, fp.trajectory), mu=mu)
     has_ankle = bool(np.any(fp.trajectory.tau[:, 0] != 0))
     return {
         "robot": biped.name,
@@ -224,6 +224,7 @@ def analysis_report(biped, fp) -> dict:
         "zmp_range": [m["zmp_min"], m["zmp_max"]] if has_ankle else None,
         "normal_force_min": m["normal_force_min"],
         "friction_ratio_max": m["friction_ratio_max"],
+        "contact_violations": m["contact_violations"],
         "newton_iterations": fp.iterations,
         "residual": fp.residual,
     }
@@ -260,7 +261,7 @@ def cmd_analyze(args) -> int:
     if x0 is None and hasattr(ctrl, "initial_state"):
         x0 = ctrl.initial_state()
     fp = find_fixed_point(biped, ctrl, x0, contact=args.contact, cycle=args.cycle, rtol=1e-10, atol=1e-10)
-    rep = analysis_report(biped, fp)
+    rep = analysis_report(biped, fp, mu=args.mu)
     if args.controller == "vpdw":
         eq = ctrl.eq[0]
         rep.update(
@@ -426,6 +427,7 @@ def build_parser() -> argparse.ArgumentParser:
     _simulate_args(p)
     _controller_args(p)
     p.add_argument("--cycle", type=int, default=1, help="steps per period (2 for an asymmetric biped)")
+    p.add_argument("--mu", type=float, default=None, help="friction coefficient: report steps whose stance foot would slip")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     _view_args(p)
     p.set_defaults(func=cmd_analyze)

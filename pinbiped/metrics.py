@@ -130,8 +130,10 @@ def step_metrics(biped: Biped, traj: Trajectory) -> list[StepMetrics]:
     return out
 
 
-def summary(steps: list[StepMetrics]) -> dict:
-    """Averages (ranges for the ZMP and contact checks) over steps, as plain numbers."""
+def summary(steps: list[StepMetrics], mu: float | None = None) -> dict:
+    """Averages (ranges for the ZMP and contact checks) over steps, as plain numbers. With a
+    friction coefficient ``mu``, ``contact_violations`` lists the steps whose stance contact would
+    lift (R_z <= 0) or slip (|R_x/R_z| > mu)."""
     if not steps:
         raise PinbipedError("no steps to summarise")
     mean = {f: float(np.mean([getattr(s, f) for s in steps])) for f in StepMetrics.__dataclass_fields__}
@@ -139,4 +141,11 @@ def summary(steps: list[StepMetrics]) -> dict:
     mean["zmp_max"] = float(max(s.zmp_max for s in steps))
     mean["normal_force_min"] = float(min(s.normal_force_min for s in steps))
     mean["friction_ratio_max"] = float(max(s.friction_ratio_max for s in steps))
+    bad = []
+    for k, s in enumerate(steps):
+        if s.normal_force_min <= 0:
+            bad.append(f"step {k + 1}: normal force {s.normal_force_min:.3g} N <= 0 (the stance foot lifts)")
+        elif mu is not None and s.friction_ratio_max > mu:
+            bad.append(f"step {k + 1}: |R_x/R_z| = {s.friction_ratio_max:.3g} > mu = {mu} (the stance foot slips)")
+    mean["contact_violations"] = bad
     return mean

@@ -160,3 +160,24 @@ def test_plan_cli_json_and_the_paper_example(tmp_path, capsys):
     spec.loader.exec_module(mod)
     assert mod.main(["--out", str(tmp_path)]) == 0
     assert (tmp_path / "fig03_states_inputs.png").stat().st_size > 10_000 and (tmp_path / "fig04_phase.png").exists()
+
+
+def test_uncontrollable_problem_is_reported_singular():
+    A = np.zeros((2, 2))
+    B = np.zeros((2, 1))
+    gf = GeneratingFunctions(A, B, np.eye(2), np.eye(1), 1.0, n_grid=101)
+    with pytest.raises(PinbipedError, match="singular"):
+        gf.trajectory(np.zeros(2), np.ones(2), 0.0, 0.5, np.linspace(0, 0.5, 5))
+
+
+def test_linearisation_works_for_the_kneed_biped(kneed):
+    A, B = linearize(kneed)
+    cm = kneed.contacts[0]
+    assert A.shape == (10, 10) and B.shape == (10, 5)
+    u = np.array([0.3, -0.2, 0.1, 0.4, -0.1])
+    q, v = kneed.from_view(0, np.zeros(10))
+    a = pin.aba(cm.model, cm.data, q, v, u)  # all five joints are actuated: inputs are joint torques
+    np.testing.assert_allclose(B[5:] @ u, cm.view_P @ a, atol=1e-10)
+    gf = GeneratingFunctions(A, B, np.eye(10), np.eye(5), 0.6, n_grid=601)
+    x, _ = gf.trajectory(np.zeros(10), np.full(10, 0.01), 0.0, 0.6, np.linspace(0, 0.6, 20))
+    np.testing.assert_allclose(x[-1], np.full(10, 0.01), atol=1e-9)

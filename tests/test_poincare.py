@@ -105,3 +105,15 @@ def test_analyze_cli_json(capsys):
     assert doc["stable"] and abs(doc["specific_resistance"] - math.tan(0.0525)) < 1e-6
     assert main(["analyze", "compass", "--x0", "-0.27,0.27,0.3,0"]) == 2
     assert "did not complete" in capsys.readouterr().err
+
+
+def test_contact_checks_flag_slipping(compass):
+    fp = find_fixed_point(compass)
+    steps = step_metrics(compass, fp.trajectory)
+    ratio = steps[0].friction_ratio_max
+    assert 0 < ratio < 1 and steps[0].normal_force_min > 0
+    from pinbiped.metrics import summary
+
+    assert summary(steps, mu=ratio * 1.01)["contact_violations"] == []
+    (msg,) = summary(steps, mu=ratio * 0.99)["contact_violations"]
+    assert "slips" in msg

@@ -127,3 +127,15 @@ def test_sweep_and_plot_cli(tmp_path, capsys):
     assert main(["sweep", str(bad)]) == 2
     assert "axis" in capsys.readouterr().err
     assert load_sweep(spec).digest() == load_sweep(spec).digest()
+
+
+def test_sweep_analyze_reports_fixed_points(tmp_path):
+    spec = parse_sweep({"name": "slopes", "robot": "compass", "steps": 3, "chunk": 2, "analyze": True, "axes": {"slope": [0.04, 0.0525]}})
+    run_sweep(spec, tmp_path / "a", workers=1, progress=False)
+    rows = load_results(tmp_path / "a")
+    assert all(r["walked"] and r["stable"] for r in rows)
+    for r in rows:
+        import math
+
+        assert abs(r["specific_resistance"] - math.tan(r["p:slope"])) < 1e-5
+        assert 0 < r["max_abs_multiplier"] < 1
