@@ -363,6 +363,43 @@ def cmd_plot(args) -> int:
     return 0
 
 
+def cmd_urdf(args) -> int:
+    """Write a parametric robot (URDF + TOML spec)."""
+    from .parametric import write_robot
+
+    params = {}
+    extra = list(args.params)
+    while extra:
+        key = extra.pop(0)
+        if not key.startswith("--") or not extra:
+            raise PinbipedError(f"parameters are given as --name value pairs, got '{key}'")
+        name, value = key[2:].replace("-", "_"), extra.pop(0)
+        try:
+            params[name] = int(value) if name == "N" else float(value)
+        except ValueError:
+            raise PinbipedError(f"parameter --{name} needs a number, got '{value}'") from None
+    urdf, spec = write_robot(args.kind, args.output, **params)
+    if args.json:
+        _print_json({"urdf": str(urdf), "spec": str(spec), "params": params})
+    else:
+        print(f"wrote {urdf} and {spec}")
+    return 0
+
+
+def cmd_check(args) -> int:
+    """Load a robot and print its summary (or the problem)."""
+    from .robot import Biped
+
+    b = Biped.from_urdf(args.robot)
+    d = b.describe()
+    if args.json:
+        _print_json(d)
+    else:
+        for k, v in d.items():
+            print(f"{k:18s} {v}")
+    return 0
+
+
 def cmd_demo(args) -> int:
     """Asano & Luo's VPDW gait on the bundled compass (Table I): numbers, figures, viewer page."""
     from pathlib import Path
@@ -465,6 +502,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--contour", default="period", help="quantity drawn as contours (default period)")
     p.set_defaults(func=cmd_plot)
 
+    p = sub.add_parser("urdf", help="write a parametric robot: URDF and TOML spec")
+    p.add_argument("kind", choices=["compass", "kneed-torso", "rimless-wheel"], help="robot family")
+    p.add_argument("-o", "--output", required=True, help="output .urdf path (the .toml spec goes beside it)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.epilog = (
+        "parameters as --name value: compass m mH l a (and m_right l_right a_right for an asymmetric biped); "
+        "kneed-torso mB mF mT lB aB lF lT aF aT; rimless-wheel M l N"
+    )
+    p.set_defaults(func=cmd_urdf, params=[])
+
+    p = sub.add_parser("check", help="load a robot, validate it and print its summary")
+    p.add_argument("robot", help="bundled robot name or a .urdf path with its .toml spec beside it")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_check)
+
     p = sub.add_parser("demo", help="the main job on bundled defaults")
     p.add_argument("--steps", type=int, default=8, help="number of steps (default 8)")
     p.add_argument("--out", default=".", help="folder for the PNG figures (default: the current folder)")
@@ -490,7 +542,12 @@ def _join_negative_values(argv: list[str]) -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(_join_negative_values(sys.argv[1:] if argv is None else list(argv)))
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["urdf"]:  # its parameters are free-form --name value pairs
+        args, rest = parser.parse_known_args(_join_negative_values(argv))
+        args.params = [x for a in rest for x in (a.split("=", 1) if a.startswith("--") and "=" in a else [a])]
+    else:
+        args = parser.parse_args(_join_negative_values(argv))
     try:
         return args.func(args)
     except PinbipedError as exc:

@@ -86,3 +86,15 @@ def test_console_script_runs():
     assert {"compass", "kneed_torso", "rimless_wheel"} <= names
     res = subprocess.run([exe, "simulate", "nothing"], capture_output=True, text=True)
     assert res.returncode == 2 and res.stderr.count("\n") == 1
+
+
+def test_urdf_and_check_commands(capsys, tmp_path):
+    assert main(["urdf", "rimless-wheel", "--N", "6", "--M", "2.0", "-o", str(tmp_path / "w6"), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["params"] == {"N": 6, "M": 2.0}
+    assert main(["check", doc["urdf"], "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["mass"] == 2.0 and len(info["contacts"]) == 6 and info["dynamics_classes"] == 1
+    assert main(["urdf", "compass", "--mH", "-3", "-o", str(tmp_path / "bad")]) == 2
+    assert "mH must be a positive number" in capsys.readouterr().err
+    assert main(["urdf", "compass", "--wings", "2", "-o", str(tmp_path / "bad")]) == 2
