@@ -26,6 +26,7 @@ import scipy.linalg
 from scipy.integrate import solve_ivp
 
 from pinbiped import Biped, PinbipedError
+from pinbiped.dynamics import symmetrize
 from pinbiped.impact import impact
 
 
@@ -53,9 +54,7 @@ def linearize(biped: Biped, contact: int = 0, x_eq=None, u_eq=None) -> tuple[np.
     if np.abs(a).max() > 1e-9 or np.abs(v).max() > 0:
         raise PinbipedError(f"x_eq, u_eq is not an equilibrium (accelerations {np.round(a, 6).tolist()}); give u_eq")
     pin.computeABADerivatives(cm.model, cm.data, q, v, tau)
-    Minv = cm.data.Minv.copy()
-    lower = np.tril_indices(n, -1)
-    Minv[lower] = Minv.T[lower]
+    Minv = symmetrize(cm.data.Minv)
     V = cm.view_P
     Vinv = np.linalg.inv(V)
     A = np.zeros((2 * n, 2 * n))

@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from pinbiped import Biped, PinbipedError
+from pinbiped.dynamics import symmetrize
 
 from .energy_balance import check_compass_like, equilibrium
 
@@ -81,7 +82,6 @@ class VPDW:
         self.B = [cm.view_P.T @ S for cm in biped.contacts]  # joint torques = B u
         self.cH = [np.array([1.0, -1.0]) @ cm.view_P for cm in biped.contacts]  # θ_H = cH q + const
         self.failure: dict[int, str] = {}
-        self._lower = np.tril_indices(biped.nq, -1)
 
     def _energy_offset(self, p: VPDWParams, eq) -> float:
         """E0 of Eq. 43 computed from the model: E_d(X_g+) = E(x+) at the equilibrium impact."""
@@ -110,8 +110,7 @@ class VPDW:
             cm = self.biped.contacts[c]
             model, data = cm.model, cm.data
             qj, vj = q[:, j], v[:, j]
-            Minv = pin.computeMinverse(model, data, qj)
-            Minv[self._lower] = Minv.T[self._lower]
+            Minv = symmetrize(pin.computeMinverse(model, data, qj))
             Minv_h = -pin.aba(model, data, qj, vj, zero)  # M^-1 (C θ̇ + g) in joint coordinates
             pin.centerOfMass(model, data, qj, vj)
             xg, dxg = data.com[0][0], data.vcom[0][0]

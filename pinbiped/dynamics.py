@@ -3,6 +3,8 @@ energies, centre of mass and the ground reaction at the stance contact."""
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 import pinocchio as pin
 
@@ -23,12 +25,23 @@ def forward_dynamics(biped: Biped, dyn_class: np.ndarray | int, Q: np.ndarray, V
         out[:, cols] = pin.abaInParallel(1, biped.pools[int(k)], Q[:, cols], V[:, cols], TAU[:, cols]).reshape(V.shape[0], -1)
 
 
-def mass_matrix(cm: ContactModel, q: np.ndarray) -> np.ndarray:
-    """Joint-space inertia matrix of the pinned model (CRBA), symmetric [kg m^2]."""
-    M = pin.crba(cm.model, cm.data, q).copy()
-    lower = np.tril_indices(M.shape[0], -1)
+@cache
+def lower_indices(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the strict lower triangle of an n x n matrix (Pinocchio fills the upper one)."""
+    return np.tril_indices(n, -1)
+
+
+def symmetrize(M: np.ndarray) -> np.ndarray:
+    """A copy of Pinocchio's upper-triangular M (or M⁻¹) made symmetric."""
+    M = M.copy()
+    lower = lower_indices(M.shape[0])
     M[lower] = M.T[lower]
     return M
+
+
+def mass_matrix(cm: ContactModel, q: np.ndarray) -> np.ndarray:
+    """Joint-space inertia matrix of the pinned model (CRBA), symmetric [kg m^2]."""
+    return symmetrize(pin.crba(cm.model, cm.data, q))
 
 
 def kinetic_energy(cm: ContactModel, q: np.ndarray, v: np.ndarray) -> float:

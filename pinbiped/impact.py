@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .dynamics import symmetrize
 from .robot import Biped
 
 LIFTOFF_TOL = 1e-9  # [m/s] the old stance point may not move into the ground faster than this
@@ -56,8 +57,7 @@ def impact(biped: Biped, contact: int, contact_new: int, q: np.ndarray, v: np.nd
     cm = biped.contacts[contact]
     model, data = cm.ext_model, cm.ext_data
     qe, ve = extended_state(q, v)
-    M = pin.crba(model, data, qe)
-    M = np.triu(M) + np.triu(M, 1).T
+    M = symmetrize(pin.crba(model, data, qe))
     pin.computeJointJacobians(model, data, qe)
     pin.updateFramePlacements(model, data)
     new_name = biped.spec.contacts[contact_new]
