@@ -80,8 +80,8 @@ def simulate_batch(
     progress=None,
 ) -> list[Trajectory]:
     """Simulate many robots at once. X0: (B, 2 nq) initial states in paper coordinates; contacts:
-    stance contact per robot (int or (B,)). With ``record=False`` a trajectory holds its first and
-    last samples and every event (enough for return maps and sweeps). ``progress``: a tqdm-like
+    stance contact per robot (int or (B,)). With ``record=False`` a trajectory holds only its first
+    and last samples and its events (with their pre/post states: enough for return maps and sweeps). ``progress``: a tqdm-like
     object updated with completed steps. ``max_step`` caps the adaptive step [s] (denser records)."""
     m = method(integrator)
     ctrl = controller
@@ -318,7 +318,8 @@ def simulate_batch(
                     continue
                 X[:, b] = X_e[:, j]
                 t[b] = te
-                record_sample(b, te, X[:, b])
+                if record:
+                    record_sample(b, te, X[:, b])
                 changed[0] = True
                 ev = _touchdown(biped, b, int(contact[b]), c_new, X[:, b], te, int(step[b]), stance_x[b])
                 if isinstance(ev, str):
@@ -335,7 +336,8 @@ def simulate_batch(
                     ctrl.on_impact(int(b), ev)
                 if progress is not None:
                     progress.update(1)
-                record_sample(b, te, X[:, b])
+                if record:
+                    record_sample(b, te, X[:, b])
                 if step[b] >= steps:
                     finish(b, "ok", f"completed {steps} steps")
             cols_h = cols[hit]
