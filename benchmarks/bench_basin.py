@@ -32,7 +32,7 @@ def main(argv=None):
             "name": "basin",
             "robot": "compass",
             "steps": 20,
-            "chunk": max(64, g * g // 8),
+            "chunk": max(64, g * g // 4),
             "axes": {"x0.0": [-0.4, -0.15, g], "x0.2": [0.6, 1.8, g]},
             "tie": {"x0.1": ["x0.0", -1.0]},
         }
