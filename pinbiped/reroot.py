@@ -59,6 +59,14 @@ def check_tree(robot: yourdfpy.Robot) -> str:
         if j.child in children:
             raise PinbipedError(f"URDF link '{j.child}' has two parent joints ('{children[j.child]}', '{j.name}'): a kinematic loop")
         children[j.child] = j.name
+    parent_of = {j.child: j.parent for j in robot.joints}
+    for start in names:  # following parents from any link must end at a root, not go round
+        seen_up, n = [start], start
+        while n in parent_of:
+            n = parent_of[n]
+            if n in seen_up:
+                raise PinbipedError(f"URDF '{robot.name}': kinematic loop through links {seen_up[seen_up.index(n) :]}")
+            seen_up.append(n)
     roots = [n for n in names if n not in children]
     if len(roots) != 1:
         raise PinbipedError(f"URDF '{robot.name}' must be one tree with one root link; roots found: {roots}")
