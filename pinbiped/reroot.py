@@ -9,8 +9,10 @@ the child's pitch minus the parent's), which makes mirrored trees of a symmetric
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import io
+import logging
 
 import numpy as np
 import yourdfpy
@@ -19,6 +21,18 @@ from lxml import etree
 from .errors import PinbipedError
 
 _PLANAR_TOL = 1e-9
+
+
+@contextlib.contextmanager
+def quiet_yourdfpy():
+    """yourdfpy logs every mesh file it cannot resolve; meshes are resolved by the viewer instead."""
+    log = logging.getLogger("yourdfpy")
+    level = log.level
+    log.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        log.setLevel(level)
 
 
 def load_urdf(source: str, is_text: bool = False) -> yourdfpy.URDF:
@@ -31,10 +45,11 @@ def load_urdf(source: str, is_text: bool = False) -> yourdfpy.URDF:
     except (etree.XMLSyntaxError, OSError) as exc:
         raise PinbipedError(f"{where}: malformed XML ({exc})") from None
     try:
-        if is_text:
-            urdf = yourdfpy.URDF.load(io.StringIO(source), build_scene_graph=False, load_meshes=False)
-        else:
-            urdf = yourdfpy.URDF.load(source, build_scene_graph=False, load_meshes=False)
+        with quiet_yourdfpy():
+            if is_text:
+                urdf = yourdfpy.URDF.load(io.StringIO(source), build_scene_graph=False, load_meshes=False)
+            else:
+                urdf = yourdfpy.URDF.load(source, build_scene_graph=False, load_meshes=False)
     except FileNotFoundError:
         raise PinbipedError(f"URDF not found: {source}") from None
     except Exception as exc:  # yourdfpy raises many kinds
@@ -160,7 +175,8 @@ def reroot(urdf: yourdfpy.URDF, new_root: str) -> tuple[str, dict[str, np.ndarra
     robot.joints = new_joints
     # order the links root first so that the new root is the document's root for every parser
     robot.links = [links[new_root]] + [link for n, link in links.items() if n != new_root]
-    xml = yourdfpy.URDF(robot=robot, build_scene_graph=False, load_meshes=False).write_xml_string()
+    with quiet_yourdfpy():
+        xml = yourdfpy.URDF(robot=robot, build_scene_graph=False, load_meshes=False).write_xml_string()
     if isinstance(xml, bytes):
         xml = xml.decode()
     return xml, {k: v for k, v in shift.items() if not np.allclose(v, np.eye(4))}

@@ -25,13 +25,14 @@ ANKLE = "root_joint"  # Pinocchio's name for the joint added at the contact
 
 
 def bundled_robots() -> list[str]:
-    """Names of the robots shipped in pinbiped's ``urdf/`` folder."""
+    """Names of the robots pinbiped loads by name: its ``urdf/`` folder (a spec each; real robots'
+    specs point into example-robot-data)."""
     folder = resources.files("pinbiped.urdf")
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".urdf"))
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
-def _resolve(robot: str) -> tuple[Path, Path]:
-    """(urdf path, spec path) for a bundled name or a URDF path (spec beside it, same stem)."""
+def _resolve(robot: str) -> tuple[Path | None, Path]:
+    """(urdf path or None when the spec names it, spec path) for a bundled name or a URDF path."""
     path = Path(robot)
     if path.suffix == ".urdf" or path.exists():
         if not path.exists():
@@ -39,8 +40,56 @@ def _resolve(robot: str) -> tuple[Path, Path]:
         return path, path.with_suffix(".toml")
     if robot in bundled_robots():
         folder = resources.files("pinbiped.urdf")
-        return Path(str(folder / f"{robot}.urdf")), Path(str(folder / f"{robot}.toml"))
+        urdf = Path(str(folder / f"{robot}.urdf"))
+        return (urdf if urdf.exists() else None), Path(str(folder / f"{robot}.toml"))
     raise PinbipedError(f"unknown robot '{robot}'; bundled robots: {', '.join(bundled_robots())}, or give a .urdf path")
+
+
+def _spec_urdf(spec: RobotSpec, spec_path: Path) -> Path:
+    """The URDF a spec names (``urdf = ...``)."""
+    if spec.urdf is None:
+        raise PinbipedError(f"spec {spec_path} names no URDF and none stands beside it")
+    if spec.urdf.startswith("example-robot-data:"):
+        rel = spec.urdf.split(":", 1)[1]
+        try:
+            import example_robot_data
+
+            path = Path(example_robot_data.getModelPath(rel)) / rel
+        except Exception as exc:  # not installed, or the path is unknown to it
+            raise PinbipedError(f"example-robot-data has no '{rel}' ({exc})".splitlines()[0]) from None
+    else:
+        path = spec_path.parent / spec.urdf
+    if not path.exists():
+        raise PinbipedError(f"URDF not found: {path}")
+    return path
+
+
+def reduce_planar(urdf, reduction: dict[str, float]):
+    """Lock the named joints at the given angles [rad] (a 3D robot reduced to its sagittal plane):
+    each becomes a fixed joint with the rotation baked into its origin."""
+    import copy
+
+    import yourdfpy
+
+    if not reduction:
+        return urdf
+    robot = copy.deepcopy(urdf.robot)
+    joints = {j.name: j for j in robot.joints}
+    for name, value in reduction.items():
+        j = joints.get(name)
+        if j is None or j.type == "fixed":
+            movable = sorted(n for n, jj in joints.items() if jj.type != "fixed")
+            raise PinbipedError(f"spec [reduction]: '{name}' is not a movable joint; movable joints: {movable}")
+        axis = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+        R = pin.AngleAxis(value, axis / np.linalg.norm(axis)).matrix()
+        T = np.eye(4)
+        T[:3, :3] = R
+        j.origin = (np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float)) @ T
+        j.type, j.axis, j.limit, j.mimic = "fixed", None, None, None
+    from .reroot import quiet_yourdfpy
+
+    with quiet_yourdfpy():
+        return yourdfpy.URDF(robot=robot, build_scene_graph=False, load_meshes=False)
 
 
 def _gravity(g: float, slope: float) -> np.ndarray:
@@ -129,7 +178,10 @@ class Biped:
         if spec is None:
             spec = load_spec(spec_path)
         elif not isinstance(spec, RobotSpec):
+            spec_path = Path(spec)
             spec = load_spec(spec)
+        if urdf_path is None or (spec.urdf is not None and not Path(str(robot)).suffix == ".urdf"):
+            urdf_path = _spec_urdf(spec, Path(spec_path))
         urdf = load_urdf(str(urdf_path))
         check_tree(urdf.robot)
         _check_inertials(urdf)
@@ -139,10 +191,15 @@ class Biped:
         """The same robot on another slope [rad]."""
         return self._build(load_urdf(self.urdf_path), self.spec, self.urdf_path, slope, self.gravity)
 
+    def load_urdf(self):
+        """The robot's URDF as used here (planar reduction applied), parsed by yourdfpy."""
+        return reduce_planar(load_urdf(self.urdf_path), self.spec.reduction)
+
     @classmethod
     def _build(cls, urdf, spec: RobotSpec, urdf_path: str, slope: float, g: float) -> Biped:
         if not math.isfinite(slope):
             raise PinbipedError(f"slope must be a finite number of radians, got {slope}")
+        urdf = reduce_planar(urdf, spec.reduction)
         link_names = tuple(link.name for link in urdf.robot.links)
         joints = {j.name: j for j in urdf.robot.joints}
         for c in spec.contacts:
@@ -154,8 +211,6 @@ class Biped:
                 raise PinbipedError(f"actuated joint '{a}' is not a movable joint of {urdf_path}; joints: {movable}")
         if spec.guard.fall_frame is not None and spec.guard.fall_frame not in link_names:
             raise PinbipedError(f"guard.fall_frame '{spec.guard.fall_frame}' is not a link; links: {', '.join(link_names)}")
-        if spec.reduction:
-            raise PinbipedError("spec [reduction] (locking joints of a 3D robot) is not supported yet")
         gvec = _gravity(g, slope)
         contacts = []
         for index, cname in enumerate(spec.contacts):

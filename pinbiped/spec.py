@@ -22,6 +22,7 @@ _TOP_KEYS = {
     "initial",
     "params",
     "reduction",
+    "urdf",
 }
 _GUARD_KEYS = {"min_step_time", "min_step_length", "max_step_time", "fall_frame", "fall_height", "behind"}
 _BEHIND = ("fall", "ignore")
@@ -59,6 +60,8 @@ class RobotSpec:
     direction from one frame to another on one link, per contact.
     x0: default initial state in the view coordinates (angles [rad], then rates [rad/s]).
     slope: default ground slope [rad]. reduction: joint name -> locked value [rad] (planar reduction).
+    urdf: where the URDF is, for a spec that does not stand beside it: a path relative to the spec,
+    or ``example-robot-data:RELATIVE/PATH.urdf``.
     """
 
     name: str
@@ -76,6 +79,7 @@ class RobotSpec:
     params: dict[str, float] = field(default_factory=dict)
     reduction: dict[str, float] = field(default_factory=dict)
     description: str = ""
+    urdf: str | None = None
 
     def mirrored(self, name: str) -> str:
         """The name that the left/right symmetry swaps with ``name`` (itself if none)."""
@@ -180,6 +184,7 @@ def parse_spec(data: dict, source: str = "spec") -> RobotSpec:
         x0=x0,
         params=params,
         reduction=reduction,
+        urdf=str(data["urdf"]) if "urdf" in data else None,
     )
 
 

@@ -20,7 +20,6 @@ from meshcat.servers.tree import SceneTree, find_node, walk
 from meshcat.servers.zmqserver import VIEWER_ROOT, create_command
 
 from ..errors import PinbipedError
-from ..reroot import load_urdf
 from ..robot import Biped
 from ..trajectory import Trajectory
 from .stick import link_drawings, link_poses, resample, world_from_ground
@@ -186,7 +185,7 @@ def has_visuals(urdf) -> bool:
 def draw_robot(vis, biped: Biped, prefix: str, color: int, opacity: float = 1.0, visuals: bool | None = None) -> list[str]:
     """Create the robot under ``prefix``: its URDF visuals when it has some (``visuals=None``) or
     when asked, else (or with ``visuals=False``) the stick figure. Returns the link nodes' paths."""
-    urdf = load_urdf(biped.urdf_path)
+    urdf = biped.load_urdf()
     if visuals is None:
         visuals = has_visuals(urdf)
     if visuals:

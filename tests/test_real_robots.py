@@ -1,0 +1,86 @@
+"""A real robot nobody here wrote: ODRI Bolt from example-robot-data, reduced to the sagittal
+plane by the spec. The core's invariants hold on it unchanged."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from pinbiped import Biped, PinbipedError, simulate
+from pinbiped.dynamics import total_energy
+from pinbiped.impact import extended_state, impact
+
+
+@pytest.fixture(scope="module")
+def bolt():
+    return Biped.from_urdf("bolt")
+
+
+def test_bolt_loads_by_name_reduced_to_the_plane(bolt):
+    assert bolt.nq == 5 and bolt.spec.urdf.startswith("example-robot-data:")
+    names = [bolt.contacts[0].model.names[j] for j in range(1, 6)]
+    assert "FL_HAA" not in names and {"FL_HFE", "FL_KFE", "FR_HFE", "FR_KFE"} <= set(names)
+    assert 1.0 < bolt.mass < 1.5
+
+
+def test_bolt_relabel_twice_is_identity(bolt):
+    rng = np.random.default_rng(60)
+    for _ in range(5):
+        q, v = rng.uniform(-0.8, 0.8, 5), rng.uniform(-1, 1, 5)
+        q2, v2 = bolt.relabel(1, 0, *bolt.relabel(0, 1, q, v))
+        np.testing.assert_allclose(q2, q, atol=1e-13)
+        np.testing.assert_allclose(v2, v, atol=1e-13)
+
+
+def test_bolt_impact_invariants(bolt):
+    rng = np.random.default_rng(61)
+    cm = bolt.contacts[0]
+    data = cm.ext_model.createData()
+    for _ in range(10):
+        q, v = rng.uniform(-0.6, 0.6, 5), rng.uniform(-2, 2, 5)
+        res = impact(bolt, 0, 1, q, v)
+        assert res.energy_lost >= -1e-12
+        qe, ve = extended_state(q, v)
+        pin.framesForwardKinematics(cm.ext_model, data, qe)
+        p = data.oMf[cm.ext_frame["FR_FOOT"]].translation
+
+        def L(vel, qe=qe, p=p):
+            pin.computeCentroidalMomentum(cm.ext_model, data, qe, vel)
+            return (data.hg.angular + np.cross(data.com[0] - p, data.hg.linear))[1]
+
+        assert abs(L(ve) - L(res.v_ext_post)) < 1e-10
+        pin.computeJointJacobians(cm.ext_model, data, qe)
+        pin.updateFramePlacements(cm.ext_model, data)
+        J = pin.getFrameJacobian(cm.ext_model, data, cm.ext_frame["FR_FOOT"], pin.LOCAL_WORLD_ALIGNED)[[0, 2]]
+        np.testing.assert_allclose(pin.impulseDynamics(cm.ext_model, data, qe, ve, J), res.v_ext_post, atol=1e-9)
+
+
+def test_bolt_passive_swing_conserves_energy(bolt):
+    tr = simulate(bolt, steps=1, t_max=0.06)
+    assert tr.status == "ok" and tr.n_steps == 0
+    cm = bolt.contacts[0]
+    E = np.array([total_energy(cm, q, v) for q, v in zip(tr.q, tr.v)])
+    assert np.abs(E - E[0]).max() < 1e-9
+
+
+def test_bolt_is_drawn_with_its_meshes(bolt, tmp_path):
+    from pinbiped.viz.scene import gait_scene, recording_visualizer, write_html
+
+    tr = simulate(bolt, steps=1, t_max=0.1)
+    vis = recording_visualizer()
+    gait_scene(vis, [(bolt, tr)])
+    write_html(vis, tmp_path / "bolt.html")
+    from meshcat.servers.tree import walk
+
+    meshes = [node for node in walk(vis.window.tree) if node.object is not None and b"stl" in node.object]
+    assert len(meshes) >= 7  # body, hips, upper and lower legs, feet: Bolt's own STL meshes
+    assert (tmp_path / "bolt.html").stat().st_size > 1_000_000
+
+
+def test_unreduced_non_planar_joint_is_named(tmp_path):
+    text = tmp_path / "b.toml"
+    from importlib import resources
+
+    spec = (resources.files("pinbiped.urdf") / "bolt.toml").read_text().replace("FR_HAA = 0.0\n", "")
+    text.write_text(spec)
+    with pytest.raises(PinbipedError, match="FR_HAA"):
+        Biped.from_urdf("bolt", spec=text)
