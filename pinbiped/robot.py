@@ -187,10 +187,6 @@ class Biped:
         _check_inertials(urdf)
         return cls._build(urdf, spec, str(urdf_path), spec.slope if slope is None else slope, gravity or spec.gravity)
 
-    def with_slope(self, slope: float) -> Biped:
-        """The same robot on another slope [rad]."""
-        return self._build(load_urdf(self.urdf_path), self.spec, self.urdf_path, slope, self.gravity)
-
     def load_urdf(self):
         """The robot's URDF as used here (planar reduction applied), parsed by yourdfpy."""
         return reduce_planar(load_urdf(self.urdf_path), self.spec.reduction)

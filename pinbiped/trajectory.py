@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -138,8 +138,3 @@ class Trajectory:
             reason=header["reason"],
             meta=header["meta"],
         )
-
-
-def event_dict(e: Event) -> dict:
-    """An event as plain JSON-able values."""
-    return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in asdict(e).items()}

@@ -94,3 +94,13 @@ def test_view_angles_are_the_legs_directions(compass):
     d = hip - foot
     assert abs(np.arctan2(d[0], d[2]) - (-0.2)) < 1e-12
     assert abs(pitch(cm.data.oMf[cm.model.getFrameId("right_leg")].rotation) - (-0.2)) < 1e-12
+
+
+def test_center_of_mass_of_the_upright_compass(compass_level):
+    from pinbiped.dynamics import center_of_mass
+
+    cm = compass_level.contacts[0]
+    q, _ = compass_level.from_view(0, np.zeros(4))
+    com = center_of_mass(cm, q)
+    # hip 10 kg at 1 m, stance leg mass at 0.5 m, swing leg mass 0.5 m below the hip
+    np.testing.assert_allclose(com, [0.0, 0.0, (10 * 1.0 + 5 * 0.5 + 5 * 0.5) / 20], atol=1e-14)

@@ -215,3 +215,21 @@ def test_urdf_visuals_replace_the_stick_figure(tmp_path):
         else:
             assert objects[f"{leg}left_leg/visual_0"]["geometries"][0]["type"] == "BoxGeometry"
             assert objects[f"{leg}right_leg/visual_0"]["geometries"][0]["format"] == "stl"
+
+
+def test_server_failure_is_one_line_and_the_page_is_still_written(tmp_path, capsys, monkeypatch):
+    import meshcat
+
+    real = meshcat.Visualizer
+
+    def broken(*a, **kw):  # the server cannot start; the recording window still works
+        if kw.get("window") is None:
+            raise OSError("Address already in use")
+        return real(*a, **kw)
+
+    monkeypatch.setattr(meshcat, "Visualizer", broken)
+    page = tmp_path / "still.html"
+    assert main(["simulate", "compass", "--steps", "1", "--html", str(page), "--serve"]) == 2
+    err = capsys.readouterr().err
+    assert "meshcat server could not start" in err and "Address already in use" in err and "--html" in err
+    assert page.stat().st_size > 100_000
