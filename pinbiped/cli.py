@@ -386,6 +386,14 @@ def cmd_urdf(args) -> int:
     return 0
 
 
+def cmd_init(args) -> int:
+    from .init_spec import write_spec
+
+    out = write_spec(args.urdf, args.out, args.force)
+    print(f"starter spec written to {out}; edit it, then: pinbiped check {args.urdf}")
+    return 0
+
+
 def cmd_check(args) -> int:
     """Load a robot and print its summary (or the problem)."""
     from .robot import Biped
@@ -511,6 +519,12 @@ def build_parser() -> argparse.ArgumentParser:
         "kneed-torso mB mF mT lB aB lF lT aF aT; rimless-wheel M l N"
     )
     p.set_defaults(func=cmd_urdf, params=[])
+
+    p = sub.add_parser("init", help="write a starter TOML spec for a URDF (contacts, mirror pairs, reduction guessed)")
+    p.add_argument("urdf", help="the robot's URDF")
+    p.add_argument("--out", default=None, help="spec path (default: beside the URDF, same stem)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing spec")
+    p.set_defaults(func=cmd_init)
 
     p = sub.add_parser("check", help="load a robot, validate it and print its summary")
     p.add_argument("robot", help="bundled robot name or a .urdf path with its .toml spec beside it")

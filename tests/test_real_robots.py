@@ -1,6 +1,8 @@
 """A real robot nobody here wrote: ODRI Bolt from example-robot-data, reduced to the sagittal
 plane by the spec. The core's invariants hold on it unchanged."""
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -84,3 +86,23 @@ def test_unreduced_non_planar_joint_is_named(tmp_path):
     text.write_text(spec)
     with pytest.raises(PinbipedError, match="FR_HAA"):
         Biped.from_urdf("bolt", spec=text)
+
+
+def test_init_writes_a_spec_that_loads(tmp_path, capsys):
+    import shutil
+
+    import example_robot_data
+
+    from pinbiped.cli import main
+
+    rel = "bolt_description/robots/bolt.urdf"
+    urdf = tmp_path / "mybolt.urdf"
+    shutil.copy(Path(example_robot_data.getModelPath(rel)) / rel, urdf)
+    assert main(["init", str(urdf)]) == 0
+    spec = urdf.with_suffix(".toml").read_text()
+    assert '"FL_FOOT"' in spec and '"FR_FOOT"' in spec and "FL_HAA = 0.0" in spec
+    b = Biped.from_urdf(urdf)
+    assert b.nq == 5 and len(b.contacts) == 2
+    assert ["FL_UPPER_LEG", "FR_UPPER_LEG"] in [list(p) for p in b.spec.mirror]
+    assert main(["init", str(urdf)]) == 2  # does not overwrite
+    assert "--force" in capsys.readouterr().err
