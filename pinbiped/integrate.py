@@ -77,14 +77,12 @@ def rk_step(m: Method, f, t: np.ndarray, X: np.ndarray, h: np.ndarray, k0: np.nd
         K[0] = k0
     A = m.A
     ts = t + np.multiply.outer(m.c, h)
-    Xf = X.reshape(-1)
-    hf = np.broadcast_to(h, X.shape).reshape(-1)
-    stage = np.empty_like(Xf)
+    stage = np.empty(X.size)
     shaped = stage.reshape(X.shape)
     for i in range(1, s):
         np.dot(A[i, :i], flat[:i], out=stage)
-        stage *= hf
-        stage += Xf
+        shaped *= h  # h per column, broadcast over the rows
+        shaped += X
         f(ts[i], shaped, K[i])
     X_new = X + (m.b @ flat[:s]).reshape(X.shape) * h
     if m.adaptive:
@@ -98,19 +96,14 @@ def error_norm(m: Method, K: np.ndarray, h: np.ndarray, X: np.ndarray, X_new: np
     flat = K.reshape(K.shape[0], -1)
     err5 = (m.e5 @ flat).reshape(X.shape) / scale
     err3 = (m.e3 @ flat).reshape(X.shape) / scale
-    e5 = np.sum(err5 * err5, axis=0)
-    e3 = np.sum(err3 * err3, axis=0)
-    denom = e5 + 0.01 * e3
-    with np.errstate(invalid="ignore", divide="ignore"):
-        norm = np.abs(h) * e5 / np.sqrt(denom * X.shape[0])
-    return np.where(denom > 0, norm, 0.0)
+    e5 = np.einsum("ij,ij->j", err5, err5)
+    denom = e5 + 0.01 * np.einsum("ij,ij->j", err3, err3)
+    return np.abs(h) * e5 / np.sqrt(np.maximum(denom, 1e-300) * X.shape[0])
 
 
 def next_step_size(h: np.ndarray, err: np.ndarray, order: int) -> np.ndarray:
     """Standard step-size update from the error norm (safety 0.9, growth within [0.2, 5])."""
-    with np.errstate(divide="ignore"):
-        factor = np.where(err == 0, 10.0, 0.9 * err ** (-1.0 / order))
-    return h * np.clip(factor, 0.2, 5.0)
+    return h * np.clip(0.9 * np.maximum(err, 1e-10) ** (-1.0 / order), 0.2, 5.0)
 
 
 _A_EXTRA = np.asarray(DOP853.A_EXTRA, dtype=float)

@@ -161,6 +161,10 @@ def simulate_batch(
     def rates(cols, XX):
         """Heights of the other contacts and their rates (rows), for columns ``cols``."""
         con = contact[cols]
+        if np.all(con == con[0]):
+            pts = biped.contacts[con[0]].points
+            no = len(biped.contacts) - 1
+            return pts.positions(XX[:n])[1][:no], pts.velocities(XX[:n], XX[n:])[1][:no]
         z = np.empty((len(biped.contacts) - 1, cols.size))
         dz = np.empty_like(z)
         for c in np.unique(con):
@@ -234,7 +238,7 @@ def simulate_batch(
         if m.adaptive and k0_ok[cols].all():
             k0 = K0[:, cols]
         Xn, K = rk_step(m, f, tc, Xc, hc, k0)
-        finite = np.all(np.isfinite(K[-1]), axis=0) & np.all(np.isfinite(Xn), axis=0)
+        finite = np.isfinite(Xn).all(axis=0)  # a NaN torque or acceleration in any stage reaches Xn
         if not finite.all():  # a singular control law (NaN torque) or diverging dynamics
             for b in cols[~finite]:
                 why = getattr(ctrl, "explain", lambda robot: None)(int(b))
