@@ -106,3 +106,57 @@ def test_init_writes_a_spec_that_loads(tmp_path, capsys):
     assert ["FL_UPPER_LEG", "FR_UPPER_LEG"] in [list(p) for p in b.spec.mirror]
     assert main(["init", str(urdf)]) == 2  # does not overwrite
     assert "--force" in capsys.readouterr().err
+
+
+def test_rerooted_bolt_equals_the_original_with_a_fixed_foot(bolt):
+    """The model pinned at a foot (re-rooted URDF) against Pinocchio's model of the original,
+    pelvis-rooted URDF with a planar free base placed so that the foot is fixed: same mass matrix
+    (pulled back through the velocity map), energies and contact kinematics, to 1e-10."""
+    urdf = bolt.load_urdf()  # the original tree (pelvis-rooted), HAA locked as in the spec
+    xml = urdf.write_xml_string()
+    root = pin.JointModelComposite(pin.JointModelPX())
+    root.addJoint(pin.JointModelPZ())
+    root.addJoint(pin.JointModelRY())
+    orig = pin.buildModelFromXML(xml if isinstance(xml, str) else xml.decode(), root)
+    orig.gravity = bolt.contacts[0].model.gravity
+    od = orig.createData()
+    cm = bolt.contacts[0]
+    links = list(bolt.links)
+    rng = np.random.default_rng(62)
+
+    def to_original(q, v):
+        pin.forwardKinematics(cm.model, cm.data, q, v)
+        pin.updateFramePlacements(cm.model, cm.data)
+        fid = cm.model.getFrameId("base_link", pin.BODY)
+        base = cm.data.oMf[fid]
+        vel = pin.getFrameVelocity(cm.model, cm.data, fid, pin.LOCAL_WORLD_ALIGNED)
+        pitches, rates = cm.link_P @ q + cm.link_c, cm.link_P @ v
+        qo, vo = np.zeros(orig.nq), np.zeros(orig.nv)
+        qo[:3] = [base.translation[0], base.translation[2], pitches[links.index("base_link")]]
+        vo[:3] = [vel.linear[0], vel.linear[2], vel.angular[1]]
+        for j in range(2, orig.njoints):
+            jm = next(jj for jj in urdf.robot.joints if jj.name == orig.names[j])
+            qo[orig.idx_qs[j]] = pitches[links.index(jm.child)] - pitches[links.index(jm.parent)]
+            vo[orig.idx_vs[j]] = rates[links.index(jm.child)] - rates[links.index(jm.parent)]
+        return qo, vo
+
+    for _ in range(5):
+        q, v = rng.uniform(-0.7, 0.7, 5), rng.uniform(-1.5, 1.5, 5)
+        qo, vo = to_original(q, v)
+        assert abs(pin.computeKineticEnergy(orig, od, qo, vo) - pin.computeKineticEnergy(cm.model, cm.data, q, v)) < 1e-10
+        assert abs(pin.computePotentialEnergy(orig, od, qo) - pin.computePotentialEnergy(cm.model, cm.data, q)) < 1e-10
+        pin.forwardKinematics(orig, od, qo, vo)
+        pin.updateFramePlacements(orig, od)
+        pin.framesForwardKinematics(cm.model, cm.data, q)
+        for foot in ("FL_FOOT", "FR_FOOT"):
+            fo = orig.getFrameId(foot, pin.BODY)
+            fp = cm.model.getFrameId(foot, pin.BODY)
+            np.testing.assert_allclose(od.oMf[fo].translation[[0, 2]], cm.data.oMf[fp].translation[[0, 2]], atol=1e-10)
+        stance_vel = pin.getFrameVelocity(orig, od, orig.getFrameId("FL_FOOT", pin.BODY), pin.LOCAL_WORLD_ALIGNED)
+        assert np.abs(stance_vel.linear[[0, 2]]).max() < 1e-10  # the foot is fixed
+        T = np.array([to_original(q, e)[1] for e in np.eye(5)]).T  # velocity map (linear in v)
+        Mo = pin.crba(orig, od, qo)
+        Mo = np.triu(Mo) + np.triu(Mo, 1).T
+        Mp = pin.crba(cm.model, cm.data, q)
+        Mp = np.triu(Mp) + np.triu(Mp, 1).T
+        np.testing.assert_allclose(T.T @ Mo @ T, Mp, atol=1e-10)
