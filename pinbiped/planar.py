@@ -23,18 +23,22 @@ def pitch(rotation: np.ndarray) -> float:
     return math.atan2(rotation[0, 2], rotation[0, 0])
 
 
-def check_planar(model: pin.Model, where: str) -> None:
-    """Every joint and frame placement of ``model`` must be a rotation about y (sagittal plane)."""
+def is_y_rotation(R: np.ndarray) -> bool:
+    """Whether a rotation matrix turns about y only."""
+    return abs(R[1, 1] - 1.0) <= _TOL and np.abs(R[1, [0, 2]]).max() <= _TOL and np.abs(R[[0, 2], 1]).max() <= _TOL
 
-    def bad(R: np.ndarray) -> bool:
-        return abs(R[1, 1] - 1.0) > _TOL or np.abs(R[1, [0, 2]]).max() > _TOL or np.abs(R[[0, 2], 1]).max() > _TOL
 
+def check_planar(model: pin.Model, where: str, frames: list[str] = ()) -> None:
+    """Every joint of ``model`` must be placed by a rotation about y (all axes stay parallel to the
+    sagittal normal), and so must the named frames (contacts). Other frames (sensors, fixed
+    decorations) may be turned any way: they carry no joint."""
     for j in range(1, model.njoints):
-        if bad(model.jointPlacements[j].rotation):
+        if not is_y_rotation(model.jointPlacements[j].rotation):
             raise PinbipedError(f"{where}: joint '{model.names[j]}' is placed with a rotation off the sagittal plane")
-    for f in model.frames:
-        if bad(f.placement.rotation):
-            raise PinbipedError(f"{where}: frame '{f.name}' is placed with a rotation off the sagittal plane")
+    for name in frames:
+        f = model.frames[model.getFrameId(name, pin.BODY)]
+        if not is_y_rotation(f.placement.rotation):
+            raise PinbipedError(f"{where}: frame '{name}' is turned off the sagittal plane")
 
 
 def fit_affine_angles(model: pin.Model, angles, where: str) -> tuple[np.ndarray, np.ndarray]:

@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import PinbipedError
-from .planar import PlanarPoints, check_planar, fit_affine_angles, pitch, wrap
+from .planar import PlanarPoints, check_planar, fit_affine_angles, is_y_rotation, pitch, wrap
 from .reroot import check_tree, load_urdf, reroot
 from .spec import RobotSpec, load_spec
 
@@ -121,7 +121,7 @@ class ContactModel:
 
     model/data: fixed-base model rooted at c (nq = nv, first joint the ankle). ext_model/ext_data:
     the same with c freed (q_ext = [x_c, z_c, q]). link_P, link_c: link pitches = link_P q + link_c
-    [rad], links in ``Biped.links`` order. joint_D: joint angles from link pitches (q = D pitches + d).
+    [rad], rows in ``Biped.pitch_links`` order. joint_D: joint angles from link pitches (q = D pitches + d).
     view_P, view_c: paper angles = view_P q + view_c. actuated: torque mask (nv,).
     points: planar kinematics of the other contacts and the fall frame. dyn_class: index of the
     dynamically identical pinned model used for batched ABA.
@@ -150,7 +150,8 @@ class Biped:
     """A planar biped (or rimless wheel) ready to simulate; build it with ``Biped.from_urdf``.
 
     contacts: one ContactModel per contact frame. slope [rad], gravity [m/s^2] magnitude.
-    links: URDF link names (order of the pitch rows). pools: one ``pinocchio.ModelPool`` per dynamics
+    links: URDF link names; pitch_links: those turning about y only (the rows of the pitch maps).
+    pools: one ``pinocchio.ModelPool`` per dynamics
     class. mass: total mass [kg].
     """
 
@@ -159,6 +160,7 @@ class Biped:
     urdf_path: str
     contacts: tuple[ContactModel, ...]
     links: tuple[str, ...]
+    pitch_links: tuple[str, ...]
     slope: float
     gravity: float
     pools: tuple = field(repr=False, default=())
@@ -197,6 +199,7 @@ class Biped:
             raise PinbipedError(f"slope must be a finite number of radians, got {slope}")
         urdf = reduce_planar(urdf, spec.reduction)
         link_names = tuple(link.name for link in urdf.robot.links)
+        pitch_links = _planar_links(urdf, urdf_path)
         joints = {j.name: j for j in urdf.robot.joints}
         for c in spec.contacts:
             if c not in link_names:
@@ -210,17 +213,17 @@ class Biped:
         gvec = _gravity(g, slope)
         contacts = []
         for index, cname in enumerate(spec.contacts):
-            contacts.append(cls._contact_model(urdf, spec, urdf_path, cname, index, link_names, gvec))
+            contacts.append(cls._contact_model(urdf, spec, urdf_path, cname, index, link_names, pitch_links, gvec))
         contacts = _dynamics_classes(contacts)
         pools = []
         for cm in contacts:
             if cm.dyn_class == len(pools):
                 pools.append(pin.ModelPool(cm.model, 1))
         mass = float(sum(i.mass for i in contacts[0].model.inertias))
-        return cls(spec.name, spec, urdf_path, tuple(contacts), link_names, slope, g, tuple(pools), mass)
+        return cls(spec.name, spec, urdf_path, tuple(contacts), link_names, pitch_links, slope, g, tuple(pools), mass)
 
     @staticmethod
-    def _contact_model(urdf, spec, urdf_path, cname, index, link_names, gvec) -> ContactModel:
+    def _contact_model(urdf, spec, urdf_path, cname, index, link_names, pitch_links, gvec) -> ContactModel:
         xml, shift = reroot(urdf, cname)
         where = f"{urdf_path} pinned at '{cname}'"
         try:
@@ -238,7 +241,7 @@ class Biped:
                 frame.placement = frame.placement * pin.SE3(F).inverse()
                 m.frames[fid] = frame
             m.gravity = pin.Motion(gvec, np.zeros(3))
-        check_planar(model, where)
+        check_planar(model, where, list(spec.contacts))
         if model.nq != model.nv:
             raise PinbipedError(f"{where}: nq != nv; only revolute joints are supported")
         data = model.createData()
@@ -255,13 +258,13 @@ class Biped:
 
         def link_pitches(q):
             pin.framesForwardKinematics(model, data, q)
-            return [pitch(data.oMf[frame_id[n]].rotation) for n in link_names]
+            return [pitch(data.oMf[frame_id[n]].rotation) for n in pitch_links]
 
         link_P, link_c = fit_affine_angles(model, link_pitches, where)
         # joint angle = pitch(child link) - pitch(parent link) - offset; the ankle's parent is the ground
-        D = np.zeros((model.nq, len(link_names)))
+        D = np.zeros((model.nq, len(pitch_links)))
         link_of_joint = {}
-        for k, name in enumerate(link_names):
+        for k, name in enumerate(pitch_links):
             link_of_joint.setdefault(model.frames[frame_id[name]].parentJoint, k)
         for j in range(1, model.njoints):
             D[model.idx_qs[j], link_of_joint[j]] += 1.0
@@ -379,6 +382,25 @@ class Biped:
             "dynamics_classes": len(self.pools),
             "slope": self.slope,
         }
+
+
+def _planar_links(urdf, urdf_path) -> tuple[str, ...]:
+    """Links whose frames turn about y only relative to their body (sensor frames and other fixed
+    decorations of a 3D robot may be turned any way: they are left out of the pitch maps)."""
+    from .reroot import quiet_yourdfpy
+
+    with_y = []
+    with quiet_yourdfpy():
+        xml = urdf.write_xml_string()
+    try:
+        model = pin.buildModelFromXML(xml if isinstance(xml, str) else xml.decode())
+    except Exception as exc:
+        raise PinbipedError(f"{urdf_path}: Pinocchio could not load it ({exc})".splitlines()[0]) from None
+    for link in urdf.robot.links:
+        f = model.frames[model.getFrameId(link.name, pin.BODY)]
+        if is_y_rotation(f.placement.rotation):
+            with_y.append(link.name)
+    return tuple(with_y)
 
 
 def _view_segments(spec: RobotSpec, cname: str, model: pin.Model) -> tuple[tuple[str, str], ...]:

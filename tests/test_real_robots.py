@@ -121,7 +121,7 @@ def test_rerooted_bolt_equals_the_original_with_a_fixed_foot(bolt):
     orig.gravity = bolt.contacts[0].model.gravity
     od = orig.createData()
     cm = bolt.contacts[0]
-    links = list(bolt.links)
+    links = list(bolt.pitch_links)
     rng = np.random.default_rng(62)
 
     def to_original(q, v):
@@ -160,3 +160,22 @@ def test_rerooted_bolt_equals_the_original_with_a_fixed_foot(bolt):
         Mp = pin.crba(cm.model, cm.data, q)
         Mp = np.triu(Mp) + np.triu(Mp, 1).T
         np.testing.assert_allclose(T.T @ Mo @ T, Mp, atol=1e-10)
+
+
+def test_talos_legs_in_the_sagittal_plane(tmp_path):
+    """TALOS (pelvis-rooted, 32 joints, sensor frames turned every way) reduced to its legs."""
+    from pinbiped.cli import main
+
+    talos = Biped.from_urdf("talos")
+    assert talos.nq == 7 and len(talos.pools) == 1 and 85 < talos.mass < 95
+    rng = np.random.default_rng(63)
+    q, v = rng.uniform(-0.5, 0.5, 7), rng.uniform(-1, 1, 7)
+    q2, v2 = talos.relabel(1, 0, *talos.relabel(0, 1, q, v))
+    np.testing.assert_allclose(q2, q, atol=1e-13)
+    np.testing.assert_allclose(v2, v, atol=1e-13)
+    tr = simulate(talos, steps=1, t_max=0.2)
+    cm = talos.contacts[0]
+    E = np.array([total_energy(cm, qq, vv) for qq, vv in zip(tr.q, tr.v)])
+    assert np.abs(E - E[0]).max() < 1e-8
+    assert main(["simulate", "talos", "--steps", "1", "--t-max", "0.3", "--html", str(tmp_path / "t.html")]) in (0, 1)
+    assert (tmp_path / "t.html").stat().st_size > 1_000_000
