@@ -110,6 +110,7 @@ def simulate_batch(
     h = np.full(B, dt if not m.adaptive else min(1e-2, max_step))
     K0 = np.zeros((2 * n, B))
     k0_ok = np.zeros(B, dtype=bool)
+    rejected = np.zeros(B, dtype=bool)
     active = np.ones(B, dtype=bool)
     status = ["ok"] * B
     reason = [""] * B
@@ -250,7 +251,10 @@ def simulate_batch(
         if m.adaptive:
             err = error_norm(m, K, hc, Xc, Xn, rtol, atol)
             acc = err <= 1.0
-            h[cols] = np.minimum(next_step_size(hc, err, m.order), max_step)
+            h_new = next_step_size(hc, err, m.order)
+            h_new = np.where(acc & rejected[cols], np.minimum(h_new, hc), h_new)  # no growth right after a rejection
+            h[cols] = np.minimum(h_new, max_step)
+            rejected[cols] = ~acc
             K0[:, cols] = np.where(acc, K[-1], K[0])
             k0_ok[cols] = True
             if not acc.all():
