@@ -130,13 +130,14 @@ def find_fixed_point(
     cycle: int = 1,
     tol: float = 1e-10,
     max_iter: int = 25,
-    eps: float = 1e-6,
+    eps: float = 1e-5,
     **sim,
 ) -> FixedPoint:
     """Newton's method on P^cycle(x) - x from x0 (default: the spec's initial state).
 
     Each iteration is one batched simulation (x and its 2d perturbations); a step that does not
-    lower the residual, or whose robot falls, is halved (up to 10 times). Raises FixedPointError
+    lower the residual, or whose robot falls, is halved (up to 10 times). ``eps``: the difference
+    step, about the cube root of the integration tolerance (central differences). Raises FixedPointError
     naming the failure: the robot falls, no convergence, or a singular Newton system.
     """
     c0, default = biped.default_state()
