@@ -139,3 +139,12 @@ def test_sweep_analyze_reports_fixed_points(tmp_path):
 
         assert abs(r["specific_resistance"] - math.tan(r["p:slope"])) < 1e-5
         assert 0 < r["max_abs_multiplier"] < 1
+
+
+def test_bundled_example_specs_parse():
+    folder = Path(__file__).parents[1] / "examples" / "sweeps"
+    specs = sorted(folder.glob("*.toml"))
+    assert len(specs) >= 2
+    for p in specs:
+        s = load_sweep(p)
+        assert len(s.points()) > 1 and s.chunks()
