@@ -345,6 +345,10 @@ def cmd_sweep(args) -> int:
     from .sweep import load_results, load_sweep, run_sweep, summary
 
     spec = load_sweep(args.spec)
+    if spec.factory is None and spec.controller != "passive":  # the CLI is the layer that knows controllers
+        from dataclasses import replace
+
+        spec = replace(spec, factory="controllers.registry:make_batch")
     out = args.out or str(Path(args.spec).with_suffix("")) + "_results"
     run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume, progress=not args.json)
     res = summary(load_results(out))

@@ -12,7 +12,7 @@ A sweep spec (TOML):
     chunk = 16                        # points per chunk (one batched simulation)
     sample = "grid"                   # or "random" with n = ... and seed = ...
     [controller]
-    name = "vpdw"                     # resolved by the factory (controllers.registry:make_batch)
+    name = "vpdw"                     # built by the factory (the CLI supplies controllers.registry:make_batch)
     fixed = { phi = 0.02 }
     [axes]                            # each: [start, stop, count] (grid) or [low, high] (random)
     "controller.t_set" = [0.5, 1.0, 8]
@@ -43,7 +43,6 @@ import numpy as np
 
 from .errors import PinbipedError
 
-FACTORY = "controllers.registry:make_batch"
 COLUMNS = (
     "point",
     "chunk",
@@ -75,7 +74,7 @@ class SweepSpec:
     seed: int = 0
     controller: str = "passive"
     controller_fixed: dict = field(default_factory=dict)
-    factory: str = FACTORY
+    factory: str | None = None  # "module:function" building a batch controller; not needed for "passive"
     rtol: float = 1e-8
     tie: dict = field(default_factory=dict)  # "x0.1" = ["x0.0", -1.0]: x0.1 = -1.0 * x0.0
 
@@ -137,7 +136,7 @@ def parse_sweep(data: dict, source: str = "sweep") -> SweepSpec:
         seed=int(data.get("seed", 0)),
         controller=str(ctrl.get("name", "passive")),
         controller_fixed=dict(ctrl.get("fixed", {})),
-        factory=str(data.get("factory", FACTORY)),
+        factory=str(data["factory"]) if "factory" in data else None,
         rtol=float(data.get("rtol", 1e-8)),
         tie={k: (str(v[0]), float(v[1])) for k, v in data.get("tie", {}).items()},
     )
@@ -185,7 +184,14 @@ def evaluate_chunk(spec: SweepSpec, chunk_id: int, points: list[tuple[int, dict]
     from .poincare import find_fixed_point
     from .simulate import simulate_batch
 
-    factory = _resolve(spec.factory)
+    if spec.controller == "passive":
+
+        def factory(name, biped, params):
+            return None
+    elif spec.factory is None:
+        raise PinbipedError(f"sweep controller '{spec.controller}' needs factory = 'module:function' (the pinbiped CLI sets one)")
+    else:
+        factory = _resolve(spec.factory)
     rows = {}
     with tempfile.TemporaryDirectory() as work:
         groups: dict = {}
