@@ -181,6 +181,7 @@ def _robot(spec: SweepSpec, params: dict | None, slope, workdir: str):
 def evaluate_chunk(spec: SweepSpec, chunk_id: int, points: list[tuple[int, dict]]) -> list[dict]:
     """Evaluate one chunk: batched walks (one ``simulate_batch`` per robot variant and slope),
     then fixed points where asked. Never raises for a bad point: its row says why."""
+    from .metrics import step_metrics
     from .poincare import find_fixed_point
     from .simulate import simulate_batch
 
@@ -243,8 +244,6 @@ def evaluate_chunk(spec: SweepSpec, chunk_id: int, points: list[tuple[int, dict]
                     try:
                         one = factory(spec.controller, biped, [params[i]])
                         fp = find_fixed_point(biped, one, tr.events[-1].x_post, contact=tr.events[-1].contact_post, rtol=1e-10, atol=1e-10)
-                        from .metrics import step_metrics
-
                         sm = step_metrics(biped, fp.trajectory)[-1]
                         row.update(
                             stable=bool(fp.stable),
