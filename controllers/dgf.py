@@ -37,6 +37,20 @@ def input_matrix(biped: Biped, contact: int) -> np.ndarray:
     return np.eye(act.size)[:, act > 0]
 
 
+def holding_input(biped: Biped, contact: int = 0, x_eq=None) -> np.ndarray:
+    """Inputs that hold the posture x_eq at rest against gravity (zero for the upright compass);
+    PinbipedError if an unactuated joint would have to carry a gravity torque."""
+    cm = biped.contacts[contact]
+    x_eq = np.zeros(2 * biped.nq) if x_eq is None else np.asarray(x_eq, dtype=float)
+    q, _ = biped.from_view(contact, x_eq)
+    g = pin.computeGeneralizedGravity(cm.model, cm.data, q)
+    S = input_matrix(biped, contact)
+    u, *_ = np.linalg.lstsq(S, g, rcond=None)
+    if np.abs(S @ u - g).max() > 1e-9:
+        raise PinbipedError(f"{biped.name} cannot be held at x_eq: an unactuated joint carries a gravity torque; give x_eq")
+    return u
+
+
 def linearize(biped: Biped, contact: int = 0, x_eq=None, u_eq=None) -> tuple[np.ndarray, np.ndarray]:
     """(A, B) of the single-support dynamics about (x_eq, u_eq), x in paper coordinates.
 
@@ -68,7 +82,7 @@ def linearize(biped: Biped, contact: int = 0, x_eq=None, u_eq=None) -> tuple[np.
 
 # ---------------------------------------------------------------------- generating functions
 class GeneratingFunctions:
-    """Z3f, Y3f, Z3b, Y3b of Theorem 1 on [0, T], integrated once (Radau, rtol 1e-12), kept on a
+    """Z3f, Y3f, Z3b, Y3b of Theorem 1 on [0, T], integrated once (LSODA: stiff-safe, switching to BDF where stiff; rtol 1e-12), kept on a
     grid with their derivatives as cubic Hermite tables; Eq. 21 is evaluated by a compiled kernel
     (numba). ``integrations`` counts ODE solves."""
 
@@ -104,7 +118,7 @@ class GeneratingFunctions:
         n = self.n
         I = np.eye(n)
         y0 = np.concatenate([np.zeros(n * n), -I.ravel(), np.zeros(n * n), -I.ravel()])  # Eqs. 19-20
-        sol = solve_ivp(self._rhs, (0.0, self.T), y0, method="Radau", rtol=rtol, atol=atol, dense_output=True)
+        sol = solve_ivp(self._rhs, (0.0, self.T), y0, method="LSODA", rtol=rtol, atol=atol, dense_output=True)
         self.integrations += 1
         if not sol.success:
             raise PinbipedError(f"generating-function ODEs failed: {sol.message}")
@@ -313,8 +327,10 @@ class DGFTracker:
         replan: bool = False,
         landing_accel: float = 2.0,
         window: float = 0.98,
+        u_eq=None,
     ):
         self.biped, self.gf, self.steps = biped, gf, steps
+        self.u_eq = np.zeros(gf.m) if u_eq is None else np.asarray(u_eq, dtype=float)  # added to the LQ input
         self.Kp, self.Kd = np.diag(Kp), np.diag(Kd)
         self.S = [input_matrix(biped, c) for c in range(len(biped.contacts))]
         self.replan, self.landing_accel, self.window = replan, landing_accel, window
@@ -358,7 +374,7 @@ class DGFTracker:
             c = int(phase.contact[j])
             x = self.biped.to_view(c, q[:, j], v[:, j])
             xr, ur = self.reference(int(phase.step[j]), phase.t_step[j], int(phase.robot[j]))
-            u = self.Kp @ (xr[0, :n] - x[:n]) + self.Kd @ (xr[0, n:] - x[n:]) + ur[0]
+            u = self.Kp @ (xr[0, :n] - x[:n]) + self.Kd @ (xr[0, n:] - x[n:]) + ur[0] + self.u_eq
             tau[:, j] = self.S[c] @ u
         return tau
 
@@ -426,7 +442,10 @@ def load_plan(path) -> PlanSpec:
 @dataclass(frozen=True)
 class PlanResult:
     """Everything the DGF run produced: the plan, its precomputed generating functions, the
-    tracked nonlinear walk and per-step numbers (``steps``: dicts for JSON)."""
+    tracked nonlinear walk and per-step numbers (``steps``: dicts for JSON). ``verify_error``: the
+    largest difference from the Hamiltonian-matrix-exponential solution, None where e^{Ht}
+    overflows (a fast robot over a long step: the instability the paper cites for same-direction
+    generating functions)."""
 
     planned: list
     gf: GeneratingFunctions
@@ -444,13 +463,16 @@ def run_plan(biped: Biped, spec: PlanSpec, samples: int = 100) -> PlanResult:
     n = biped.nq
     if len(spec.x_start) != 2 * n:
         raise PinbipedError(f"plan start state needs {2 * n} numbers for {biped.name}, got {len(spec.x_start)}")
-    A, B = linearize(biped, 0)
+    u_eq = holding_input(biped, 0)  # zero for the compass: the paper's inputs are unchanged
+    A, B = linearize(biped, 0, u_eq=u_eq)
     if len(spec.R) != B.shape[1] or len(spec.Q) != 2 * n:
         raise PinbipedError(f"plan weights: Q needs {2 * n} and R {B.shape[1]} diagonal entries")
     T = spec.T or max(s.duration for s in spec.steps)
     gf = GeneratingFunctions(A, B, np.diag(spec.Q), np.diag(spec.R), T)
     planned = plan(biped, spec.x_start, list(spec.steps))
-    tracker = DGFTracker(biped, gf, planned, spec.Kp, spec.Kd)
+    if len(spec.Kp) != n or len(spec.Kd) != n:
+        raise PinbipedError(f"plan gains: Kp and Kd need {n} diagonal entries each")
+    tracker = DGFTracker(biped, gf, planned, spec.Kp, spec.Kd, u_eq=u_eq)
     tr = simulate(biped, tracker, spec.x_start, contact=0, steps=len(spec.steps), t_max=planned[-1].tf, max_step=5e-3)
     # on-demand cost and the independent check, on the plan's own boundary conditions
     times, errs = [], []
@@ -459,7 +481,8 @@ def run_plan(biped: Biped, spec: PlanSpec, samples: int = 100) -> PlanResult:
         t1 = time.perf_counter()
         x, u = gf.trajectory(st.x0, st.xf, st.t0, st.tf, t)
         times.append(time.perf_counter() - t1)
-        xe, ue = tpbvp_expm(A, B, np.diag(spec.Q), np.diag(spec.R), st.x0, st.xf, st.t0, st.tf, t)
+        with np.errstate(all="ignore"):  # e^{Ht} overflows for fast robots: then no check is possible
+            xe, ue = tpbvp_expm(A, B, np.diag(spec.Q), np.diag(spec.R), st.x0, st.xf, st.t0, st.tf, t)
         errs.append(max(np.abs(x - xe).max(), np.abs(u - ue).max()))
     rows = []
     for k, st in enumerate(planned):
@@ -469,6 +492,7 @@ def run_plan(biped: Biped, spec: PlanSpec, samples: int = 100) -> PlanResult:
         X = np.array([biped.to_view(int(c), q, v) for c, q, v in zip(tr.contact[idx], tr.q[idx], tr.v[idx])])
         s = tr.t[idx] - tr.t[idx[0]]
         xr, ur = tracker.reference(k, s)
+        ur = ur + u_eq
         within = s <= st.tf - st.t0  # the planned step time (not the landing past its end)
         U = np.array([np.linalg.lstsq(tracker.S[int(c)], tau, rcond=None)[0] for c, tau in zip(tr.contact[idx], tr.tau[idx])])
         rows.append(
@@ -484,4 +508,5 @@ def run_plan(biped: Biped, spec: PlanSpec, samples: int = 100) -> PlanResult:
                 "max_tracking_error": float(np.abs(X - xr)[within].max()),
             }
         )
-    return PlanResult(planned, gf, tracker, tr, rows, float(max(errs)), float(np.median(times) * 1e6))
+    verify = float(max(errs)) if np.all(np.isfinite(errs)) else None
+    return PlanResult(planned, gf, tracker, tr, rows, verify, float(np.median(times) * 1e6))

@@ -121,8 +121,13 @@ def main(argv=None) -> int:
         ("max |u| tracked [N m]", "< 15", f"{max_u[0]:.2f}, {max_u[1]:.2f}", "PD of Eq. 30 + feedforward, guard touchdowns"),
         ("tracking error, step 1 [rad, rad/s]", "almost the same", f"{res.steps[0]['max_tracking_error']:.4f}", "within the planned step"),
         ("touchdown times [s]", "1.0 2.0 3.0 3.8 4.6 5.4", touch, "the guard; the plan grazes the ground"),
-        ("agreement with expm solution", "-", f"{res.verify_error:.1e}", "Hamiltonian matrix exponential"),
-        ("precompute [s]", "-", f"{res.gf.precompute_seconds:.2f}", "Radau, rtol 1e-12, once"),
+        (
+            "agreement with expm solution",
+            "-",
+            "n/a" if res.verify_error is None else f"{res.verify_error:.1e}",
+            "Hamiltonian matrix exponential",
+        ),
+        ("precompute [s]", "-", f"{res.gf.precompute_seconds:.2f}", "LSODA, rtol 1e-12, once"),
         ("on demand per step [µs]", "almost none", f"{res.on_demand_us:.0f}", "100 samples, median"),
     ]
     summary = {r[0]: {"paper": r[1], "pinbiped": r[2], "note": r[3]} for r in rows}

@@ -179,3 +179,28 @@ def test_talos_legs_in_the_sagittal_plane(tmp_path):
     assert np.abs(E - E[0]).max() < 1e-8
     assert main(["simulate", "talos", "--steps", "1", "--t-max", "0.3", "--html", str(tmp_path / "t.html")]) in (0, 1)
     assert (tmp_path / "t.html").stat().st_size > 1_000_000
+
+
+def test_dgf_plans_and_tracks_steps_on_bolt(tmp_path):
+    """Hao et al.'s planner, unchanged, on Bolt (with the papers' ankle torque at the point foot):
+    linearised about upright with gravity held, two steps of 0.6 s and a stop, touchdowns by the
+    guard within 20 ms of the plan."""
+    from importlib import resources
+
+    from controllers.dgf import load_plan, run_plan
+
+    spec = (resources.files("pinbiped.urdf") / "bolt.toml").read_text().replace("ankle_actuated = false", "ankle_actuated = true")
+    (tmp_path / "bolt.toml").write_text(spec)
+    robot = Biped.from_urdf("bolt", spec=tmp_path / "bolt.toml")
+    step = "xf = [0.15, 0, -0.15, -0.15, 0, 0.6, 0, -0.6, -0.3, 0]\nduration = 0.6\n"
+    (tmp_path / "plan.toml").write_text(
+        "start = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0]\nQ = [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]\nR = [1, 1, 1, 1, 1]\n"
+        "Kp = [30, 30, 30, 30, 30]\nKd = [3, 3, 3, 3, 3]\ngravity = 9.81\n"
+        f"[[step]]\n{step}[[step]]\n{step}[[step]]\nxf = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0]\nduration = 0.6\nimpact = false\n"
+    )
+    res = run_plan(robot, load_plan(tmp_path / "plan.toml"))
+    tr = res.trajectory
+    assert tr.status == "ok" and len(tr.events) == 2
+    for e, planned in zip(tr.events, (0.6, 1.2)):
+        assert abs(e.t - planned) < 0.02
+    assert res.steps[0]["max_tracking_error"] < 0.01
