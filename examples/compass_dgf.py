@@ -10,7 +10,6 @@ Fig. 4: phase portraits of steps 2-3 and 5-6 with the impact jumps. Prints paper
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -18,6 +17,7 @@ import numpy as np
 
 from controllers.dgf import linearize, paper_spec, run_plan
 from pinbiped import Biped
+from pinbiped.report import paper_table
 from pinbiped.viz.plots import plt, view_samples
 from pinbiped.viz.scene import gait_scene, recording_visualizer, write_html
 
@@ -130,14 +130,8 @@ def main(argv=None) -> int:
         ("precompute [s]", "-", f"{res.gf.precompute_seconds:.2f}", "LSODA, rtol 1e-12, once"),
         ("on demand per step [µs]", "almost none", f"{res.on_demand_us:.0f}", "100 samples, median"),
     ]
-    summary = {r[0]: {"paper": r[1], "pinbiped": r[2], "note": r[3]} for r in rows}
-    (out / "summary.json").write_text(json.dumps(summary, indent=1, ensure_ascii=False))
-    if args.json:
-        print(json.dumps(summary, ensure_ascii=False))
-    else:
-        w = [max(len(r[i]) for r in rows) for i in range(3)]
-        for r in rows:
-            print(f"{r[0].ljust(w[0])} | {r[1].ljust(w[1])} | {r[2].ljust(w[2])} | {r[3]}")
+    paper_table(rows, out, args.json)
+    if not args.json:
         print(f"figures and dgf_gait.html written to {out}/")
     return 0
 

@@ -10,7 +10,6 @@ prints paper value | pinbiped value | note.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
@@ -23,6 +22,7 @@ from pinbiped import Biped, simulate, simulate_batch
 from pinbiped.dynamics import ground_reaction
 from pinbiped.impact import impact
 from pinbiped.metrics import step_metrics, world_energy
+from pinbiped.report import paper_table
 from pinbiped.viz.plots import plt, series, view_samples
 from pinbiped.viz.scene import gait_scene, recording_visualizer, write_html
 from pinbiped.viz.stick import link_poses
@@ -235,15 +235,8 @@ def main(argv=None) -> int:
         ),
         ("Fig. 11 stable points", "narrow domain", f"{n_stable} of {n_points}", "12 steps, settled, converging"),
     ]
-    summary = {r[0]: {"paper": r[1], "pinbiped": r[2], "note": r[3]} for r in rows}
-    (out / "summary.json").write_text(json.dumps(summary, indent=1, ensure_ascii=False))
-    if args.json:
-        print(json.dumps(summary, ensure_ascii=False))
-    else:
-        w0, w1, w2 = (max(len(r[i]) for r in rows) for i in range(3))
-        print(f"{'quantity'.ljust(w0)} | {'paper'.ljust(w1)} | {'pinbiped'.ljust(w2)} | note")
-        for r in rows:
-            print(f"{r[0].ljust(w0)} | {r[1].ljust(w1)} | {r[2].ljust(w2)} | {r[3]}")
+    paper_table(rows, out, args.json)
+    if not args.json:
         print(f"figures and vpdw_gait.html written to {out}/")
     return 0
 

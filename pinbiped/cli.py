@@ -116,10 +116,7 @@ def cmd_simulate(args) -> int:
     from .simulate import simulate
 
     biped = _load_for(args)
-    ctrl = _controller(args.controller, biped, args)
-    x0 = args.x0
-    if x0 is None and hasattr(ctrl, "initial_state"):
-        x0 = ctrl.initial_state()
+    ctrl, x0 = _controller_and_start(biped, args)
     tr = simulate(
         biped,
         ctrl,
@@ -177,6 +174,15 @@ def _controller(name: str, biped, args):
 
         return VPDW(biped, VPDWParams(theta_h=args.theta_h, t_set=args.tset, phi=args.phi, zeta=args.zeta, coupled=args.coupled))
     raise PinbipedError(f"unknown controller '{name}'; choose one of {list(CONTROLLERS)}")
+
+
+def _controller_and_start(biped, args):
+    """The chosen controller and the start state: --x0, else the controller's own, else the spec's."""
+    ctrl = _controller(args.controller, biped, args)
+    x0 = args.x0
+    if x0 is None and hasattr(ctrl, "initial_state"):
+        x0 = ctrl.initial_state()
+    return ctrl, x0
 
 
 def _controller_args(p: argparse.ArgumentParser) -> None:
@@ -256,10 +262,7 @@ def cmd_analyze(args) -> int:
     from .poincare import find_fixed_point
 
     biped = _load_for(args)
-    ctrl = _controller(args.controller, biped, args)
-    x0 = args.x0
-    if x0 is None and hasattr(ctrl, "initial_state"):
-        x0 = ctrl.initial_state()
+    ctrl, x0 = _controller_and_start(biped, args)
     fp = find_fixed_point(biped, ctrl, x0, contact=args.contact, cycle=args.cycle, rtol=1e-10, atol=1e-10)
     rep = analysis_report(biped, fp, mu=args.mu)
     if args.controller == "vpdw":

@@ -19,10 +19,6 @@ SPEC = {
 }
 
 
-def _strip(rows):
-    return [{k: v for k, v in r.items()} for r in rows]
-
-
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     out = tmp_path_factory.mktemp("ref") / "res"
@@ -44,9 +40,9 @@ def test_sweep_records_every_point_and_failures(reference):
 
 def test_local_pool_and_dask_localcluster_give_identical_results(tmp_path, reference):
     run_sweep(parse_sweep(SPEC), tmp_path / "pool", workers=2, progress=False)
-    assert _strip(load_results(tmp_path / "pool")) == _strip(reference)
+    assert load_results(tmp_path / "pool") == reference
     run_sweep(parse_sweep(SPEC), tmp_path / "dask", scheduler="local-dask", workers=2, progress=False)
-    assert _strip(load_results(tmp_path / "dask")) == _strip(reference)
+    assert load_results(tmp_path / "dask") == reference
 
 
 def test_interrupt_and_resume_give_the_same_results(tmp_path, reference, monkeypatch):
@@ -69,7 +65,7 @@ def test_interrupt_and_resume_give_the_same_results(tmp_path, reference, monkeyp
     with pytest.raises(PinbipedError, match="--resume"):
         run_sweep(parse_sweep(SPEC), tmp_path / "r", workers=1, progress=False)
     run_sweep(parse_sweep(SPEC), tmp_path / "r", workers=1, progress=False, resume=True)
-    assert _strip(load_results(tmp_path / "r")) == _strip(reference)
+    assert load_results(tmp_path / "r") == reference
     other = dict(SPEC, steps=5)
     with pytest.raises(PinbipedError, match="different sweep"):
         run_sweep(parse_sweep(other), tmp_path / "r", workers=1, progress=False, resume=True)
@@ -106,7 +102,7 @@ def test_killing_a_dask_worker_loses_nothing(tmp_path, reference):
         assert not err, err
     finally:
         cluster.close()
-    assert _strip(load_results(out)) == _strip(reference)
+    assert load_results(out) == reference
 
 
 def test_sweep_and_plot_cli(tmp_path, capsys):
