@@ -415,6 +415,66 @@ def cmd_check(args) -> int:
     return 0
 
 
+def cmd_learn(args) -> int:
+    """Satoh & Fujimoto's iterative learning control: learn a periodic gait by trials."""
+    from controllers.ilc import ILCLearner, ILCSettings
+
+    from .robot import Biped
+
+    biped = Biped.from_urdf(args.robot)
+    over = {"law": args.law}
+    if args.t1 is not None:
+        over["t1"] = args.t1
+    settings = ILCSettings.paper(**over) if args.paper else ILCSettings.default(biped, **over)
+    if args.resume:
+        if not args.checkpoint:
+            raise PinbipedError("--resume needs --checkpoint FILE")
+        learner = ILCLearner.resume(biped, settings, args.checkpoint)
+    else:
+        learner = ILCLearner(biped, settings)
+    res = learner.run(args.iterations, checkpoint=args.checkpoint, every=args.every, progress=not args.json)
+    doc = {"robot": biped.name, "method": "ilc", "law": settings.law, "t1": settings.t1, **res.summary()}
+    if args.out:
+        from .viz.plots import series, stick_diagrams
+
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        it = np.arange(len(res.cost_history))
+        doc["figures"] = [
+            str(series(it, {"cost": res.cost_history}, out / "cost.png", "iteration", "Γ", f"{biped.name}: cost (Fig. 4)", logy=True)),
+            str(
+                series(
+                    it, {"error": res.estimation_error_history}, out / "estimation_error.png", "iteration", "|ỹd⁻ - ẏd⁻| [rad/s]",
+                    f"{biped.name}: impact-map estimate (Fig. 5)", logy=True,
+                )
+            ),
+            str(
+                stick_diagrams(
+                    [
+                        ("before learning", biped, learner.plant.trajectory(res.first)),
+                        ("after learning", biped, learner.plant.trajectory(res.best)),
+                    ],
+                    out / "stick.png",
+                    f"{biped.name}: initial and terminal times (Fig. 6)",
+                )
+            ),
+        ]
+        learner.plant.trajectory(res.best, 4).save(out / "learned.npz")
+        (out / "result.json").write_text(json.dumps(doc, default=float))
+    _show(args, [(biped, learner.plant.trajectory(res.best, 4))], "pinbiped: learned gait (ILC)")
+    if args.json:
+        _print_json(doc)
+    else:
+        m = res.metrics
+        print(
+            f"{res.status}: {res.iterations} iterations, {res.trials} trials, {res.seconds:.1f} s; cost {res.cost_history[0]:.4g} -> "
+            f"{res.cost_history[-1]:.4g} (monotone: {doc['cost_monotone']}); periodicity error {m['terminal_periodicity_error']:.3g}, "
+            f"toe at mid-step {m['min_toe_clearance_mid']:.3f} m (h_d {m['h_d']}), step {m['step_length']:.3f} m"
+            + (f"; {res.reason}" if res.reason else "")
+        )
+    return 0 if res.status == "done" else 1
+
+
 def cmd_demo(args) -> int:
     """Asano & Luo's VPDW gait on the bundled compass (Table I): numbers, figures, viewer page."""
     from pathlib import Path
@@ -537,6 +597,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("robot", help="bundled robot name or a .urdf path with its .toml spec beside it")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("learn", help="learn a gait by trials (Satoh & Fujimoto's ILC)")
+    lsub = p.add_subparsers(dest="method", required=True, metavar="METHOD")
+    p = lsub.add_parser("ilc", help="iterative learning control with variational symmetry and RLS impact estimation")
+    p.add_argument("robot", help="bundled robot name or URDF path (needs every joint actuated)")
+    p.add_argument("--iterations", type=int, default=5000, help="learning updates (default 5000, the paper's)")
+    p.add_argument("--law", choices=["2step", "3step"], default="3step", help="iteration law (default 3step)")
+    p.add_argument("--t1", type=float, default=None, help="step time [s] (default 0.8)")
+    p.add_argument("--paper", action="store_true", help="the printed §5 settings (gains, fixed K, no probe bound)")
+    p.add_argument("--checkpoint", metavar="FILE", help="save the learner here every --every iterations and at the end")
+    p.add_argument("--every", type=int, default=100, help="checkpoint period [iterations]")
+    p.add_argument("--resume", action="store_true", help="continue the run saved in --checkpoint")
+    p.add_argument("--out", metavar="DIR", help="write Fig. 4-6 as PNG, the learned gait (.npz) and result.json")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    _view_args(p)
+    p.set_defaults(func=cmd_learn)
 
     p = sub.add_parser("demo", help="the main job on bundled defaults")
     p.add_argument("--steps", type=int, default=8, help="number of steps (default 8)")

@@ -100,3 +100,32 @@ def series(x, ys: dict, path, xlabel: str, ylabel: str, title: str = "", logy: b
         ax.legend()
     ax.set_title(title)
     return _save(fig, path)
+
+
+def stick_diagrams(panels: list[tuple[str, Biped, Trajectory]], path, title: str = "", frames: int = 2) -> Path:
+    """Side-by-side stick diagrams (Satoh–Fujimoto Fig. 6): for each panel the robot at ``frames``
+    evenly spaced samples (2: the initial and terminal times), link frames from Pinocchio."""
+    import pinocchio as pin
+
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.5 * len(panels), 4.5), squeeze=False)
+    for ax, (label, biped, traj) in zip(axes[0], panels):
+        idx = np.linspace(0, traj.t.size - 1, frames).round().astype(int)
+        for j, k in enumerate(idx):
+            cm = biped.contacts[int(traj.contact[k])]
+            pin.framesForwardKinematics(cm.model, cm.data, traj.q[k])
+            alpha = 0.35 + 0.65 * j / max(1, frames - 1)
+            for name in biped.pitch_links:
+                frame = cm.model.frames[cm.model.getFrameId(name)]
+                parent = cm.data.oMi[frame.parentJoint].translation
+                child = cm.data.oMf[cm.model.getFrameId(name)].translation
+                ax.plot([parent[0] + traj.stance_x[k], child[0] + traj.stance_x[k]], [parent[2], child[2]], "-", color="k", alpha=alpha)
+            for cname in biped.spec.contacts:
+                p = cm.data.oMf[cm.model.getFrameId(cname)].translation
+                ax.plot(p[0] + traj.stance_x[k], p[2], "o", color="C1", alpha=alpha, ms=4)
+        ax.axhline(0.0, color="0.5", lw=0.8)
+        ax.set_aspect("equal")
+        ax.set_title(label)
+        ax.set_xlabel("x [m]")
+    axes[0][0].set_ylabel("z [m]")
+    fig.suptitle(title)
+    return _save(fig, path)

@@ -1,0 +1,100 @@
+"""Satoh–Fujimoto ILC: wall time of a learning run of §5 on the kneed biped with torso (default
+5000 iterations of the 2-step law, two trials each) and the time per trial of the plant, vs a
+straightforward per-sample Python loop of the same plant (paper coordinates converted at every
+RK4 stage, as one would first write it). Target (issue 6): 5000 iterations <= 120 s on 2 cores.
+Run: python benchmarks/bench_ilc.py [--iterations N] [--law 2step|3step] [--json]"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+import pinocchio as pin
+
+from controllers.ilc import ILCLearner, ILCSettings
+from pinbiped import Biped
+
+
+def naive_trial(biped: Biped, settings: ILCSettings, ubar: np.ndarray) -> np.ndarray:
+    """The same closed loop Σ̄, integrated sample by sample with per-stage view conversions."""
+    cm = biped.contacts[0]
+    n = biped.nq
+    kp, kd = np.array(settings.kp), np.array(settings.kd)
+    h = settings.t1 / settings.samples
+
+    def f(x, u):
+        th = x[:n]
+        dth = x[n:]
+        q, v = biped.from_view(0, np.concatenate([th, dth]))
+        uu = -kp * th - kd * dth + u
+        tau = cm.view_P.T @ uu
+        a = pin.aba(cm.model, cm.data, q, v, tau)
+        return np.concatenate([dth, cm.view_P @ a])
+
+    x = np.asarray(settings.x0, dtype=float)
+    out = [x]
+    for k in range(settings.samples):
+        um = 0.5 * (ubar[k] + ubar[k + 1])
+        k1 = f(x, ubar[k])
+        k2 = f(x + 0.5 * h * k1, um)
+        k3 = f(x + 0.5 * h * k2, um)
+        k4 = f(x + h * k3, ubar[k + 1])
+        x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        out.append(x)
+    return np.array(out)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--iterations", type=int, default=5000, help="learning updates (default 5000, §5)")
+    ap.add_argument("--law", choices=["2step", "3step"], default="2step", help="iteration law (default 2step, §5)")
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
+    args = ap.parse_args()
+    biped = Biped.from_urdf("kneed_torso")
+    settings = ILCSettings.default(biped, law=args.law)
+    learner = ILCLearner(biped, settings)
+    u = np.zeros((settings.samples + 1, biped.nq))
+    reps = 20
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        e = learner.plant.run(learner.x0, u)
+    t_trial = (time.perf_counter() - t0) / reps
+    t0 = time.perf_counter()
+    for _ in range(3):
+        x = naive_trial(biped, settings, u)
+    t_naive = (time.perf_counter() - t0) / 3
+    agree = float(np.abs(x[:, : biped.nq] - e.y).max())
+    res = learner.run(args.iterations)
+    doc = {
+        "iterations": res.iterations,
+        "law": args.law,
+        "samples": settings.samples,
+        "trials": res.trials,
+        "status": res.status,
+        "wall_s": res.seconds,
+        "s_per_trial_in_run": res.seconds / max(1, res.trials),
+        "plant_trial_ms": 1e3 * t_trial,
+        "naive_trial_ms": 1e3 * t_naive,
+        "speedup_vs_naive": t_naive / t_trial,
+        "naive_agreement_rad": agree,
+        "target_s": 120.0,
+        "final_cost": res.cost_history[-1],
+    }
+    if args.json:
+        json.dump(doc, sys.stdout)
+        print()
+    else:
+        print(
+            f"{res.iterations} iterations ({args.law}, {res.trials} trials of {settings.samples} RK4 steps): {res.seconds:.1f} s "
+            f"(target 120 s), status {res.status}\n"
+            f"one trial: {1e3 * t_trial:.2f} ms; per-sample Python loop {1e3 * t_naive:.2f} ms; ratio {t_naive / t_trial:.1f}x "
+            f"(same outputs to {agree:.1e} rad)"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,484 @@
+"""Satoh & Fujimoto: optimal gait learning by iterative learning control with variational symmetry
+and recursive-least-squares estimation of the impact map.
+
+The learner treats the robot as a black box (``PDPlant``: experiments in, recorded signals out).
+Each learning update needs the gradient of Γ(ū) = Γ̂(ū, Σ̄(ū)) (Eq. 24); its adjoint part comes from
+experiments alone by variational symmetry (Eqs. 2, 5):
+
+- 3-step law (Eqs. 33-35): run ψ, the time-reversed trajectory, from (y(t1), -ẏ(t1)); run it
+  again with ε R(∂_yΓ̂) added; R of the output difference over ε is the adjoint output.
+- 2-step law (Eqs. 37-38): use the trajectory itself as ψ (exact for symmetric trajectories,
+  Remark 2), one experiment fewer.
+
+The reference y_d near t1 (Eqs. 16, 32) needs ẏ_d⁻ = g_Π(y_t0, ẏ_t0), the pre-impact velocity that
+the robot's impact maps to the initial velocity; RLS (Eqs. 29-31) estimates it and the Jacobian of
+g_Π from each forward trial's recorded (ẏ(t1), state after the touchdown). The model's impact map
+is used only to report the estimation error (Fig. 5).
+
+Readings that differ from the print (evidence in examples/kneed_ilc.py and the tests):
+- ψ's input. Eq. 26 prints w̄ = K_P R(y) - K_D R(ẏ). For the closed loop M q̈ + … = -K_P q - K_D q̇ + ū
+  to retrace q(t1 - t) it needs w̄ = R(ū) - 2 K_D R(ẏ) (the plant is time-reversible, the damping
+  is not); that is the default (``reverse_input="printed"`` gives Eq. 26).
+- Step size. K is adapted (``step_control``): a trial that raises the cost, falls or blows up is
+  rejected and K halved; an accepted one grows K by ``grow`` up to ``K_max``. With the printed fixed
+  K = 5 and ε = 1 the 2-step law oscillates.
+- ε is scaled so that the probing input ε R(∂_yΓ̂) stays within ``probe`` [N m] (ε = 1 on a fallen
+  first trial injects tens of N m and the difference quotient is far from linear).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from pinbiped import Biped, PinbipedError
+
+from .ilc_cost import Cost, CostWeights, reverse
+from .ilc_plant import Experiment, PDPlant
+from .rls import RLS
+
+LAWS = ("2step", "3step")
+REVERSE_INPUTS = ("derived", "printed")
+
+PAPER_X0 = (0.0, -0.12, 0.12, -0.12, -0.12, 0.0, 2.5, 0.1, 4.5, -2.5)  # Eq. 39
+
+
+@dataclass(frozen=True)
+class ILCSettings:
+    """Everything a learning run depends on (a checkpoint stores it and refuses another).
+
+    kp, kd: PD gains per view angle [N m/rad], [N m s/rad] (Eq. 13). t1: step time [s] (t0 = 0).
+    samples: RK4 steps on [t0, t1]. x0: initial view state (θ [rad], θ̇ [rad/s]); None: the paper's
+    Eq. 39 for a 5-angle robot, the spec's [initial] x0 otherwise. weights: Eq. 21. rho, alpha:
+    RLS forgetting and regularisation. K: initial step [N² m² s/...] (a scalar times I). eps: ε.
+    probe: bound on |ε R(∂_yΓ̂)| [N m] (None: no bound). law: '2step' | '3step'.
+    reverse_input: 'derived' | 'printed' (see the module note). step_control: adapt K (else fixed
+    K, the paper's). grow, K_max, K_min: step adaptation. patience: with a fixed K, this many
+    consecutive cost increases end the run ('diverged').
+    """
+
+    kp: tuple[float, ...]
+    kd: tuple[float, ...]
+    t1: float
+    samples: int
+    weights: CostWeights
+    x0: tuple[float, ...] | None = None
+    rho: float = 0.999
+    alpha: float = 2.0
+    K: float = 5.0
+    eps: float = 1.0
+    probe: float | None = 1.0
+    law: str = "3step"
+    reverse_input: str = "derived"
+    step_control: bool = True
+    grow: float = 1.25
+    K_max: float = 1e4
+    K_min: float = 1e-6
+    patience: int = 20
+    dither: float = 0.0
+
+    def __post_init__(self):
+        if self.law not in LAWS:
+            raise PinbipedError(f"law must be one of {list(LAWS)}, got '{self.law}'")
+        if self.reverse_input not in REVERSE_INPUTS:
+            raise PinbipedError(f"reverse_input must be one of {list(REVERSE_INPUTS)}, got '{self.reverse_input}'")
+        for name in ("t1", "K", "eps", "grow", "K_max", "K_min"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise PinbipedError(f"{name} must be a positive number, got {v}")
+
+    @classmethod
+    def paper(cls, **overrides) -> ILCSettings:
+        """§5 as printed: gains, weights, filters, RLS, K = 5, ε = 1, the 2-step law, fixed K."""
+        base = cls(
+            kp=(20.0, 10.0, 10.0, 10.0, 10.0),
+            kd=(15.0, 6.0, 6.0, 6.0, 6.0),
+            t1=0.8,
+            samples=160,
+            weights=CostWeights(lam_y=(30.0,) * 5, lam_u=(1e-6,) * 5, lam_h=10.0, h_d=0.05, dt_end=0.08, dt_mid=0.3),
+            x0=PAPER_X0,
+            law="2step",
+            probe=None,
+            step_control=False,
+        )
+        return replace(base, **overrides)
+
+    @classmethod
+    def default(cls, biped: Biped, **overrides) -> ILCSettings:
+        """The robust default for ``biped``: the paper's weights, filters and RLS; PD gains above the
+        upright robot's gravity stiffness (Remark 1; the printed gains are below it, so the PD loop
+        alone lets the robot fall); enough RK4 samples for the stiffest closed-loop mode; the
+        3-step law with step control and a bounded probe."""
+        n = biped.nq
+        stiff = gravity_stiffness(biped)
+        kp = 10.0 + 1.5 * np.maximum(0.0, -stiff)
+        kd = np.maximum(3.0, 0.1 * kp)
+        t1 = overrides.get("t1", 0.8)
+        x0 = overrides.get("x0", PAPER_X0 if n == 5 else biped.default_state()[1])
+        base = cls(
+            kp=tuple(float(k) for k in kp),
+            kd=tuple(float(k) for k in kd),
+            t1=t1,
+            samples=stable_samples(biped, kp, kd, t1, np.asarray(x0)[:n]),
+            weights=CostWeights(lam_y=(30.0,) * n, lam_u=(1e-6,) * n, lam_h=10.0, h_d=0.05, dt_end=0.08, dt_mid=0.3),
+            x0=tuple(float(v) for v in x0),
+        )
+        return replace(base, **overrides)
+
+    def to_json(self) -> str:
+        """The settings as canonical JSON (for checkpoints)."""
+        return json.dumps(asdict(self), sort_keys=True)
+
+
+@dataclass
+class LearnResult:
+    """Outcome of a learning run. status: 'converged'|'done'|'stalled'|'diverged'|'fell'|'nan'|
+    'interrupted'. Histories per accepted iteration: cost (total Γ̂), the three terms, ‖ỹ_d⁻ - ẏ_d⁻‖
+    [rad/s], K. best: the experiment of the best iterate (its ū is ``best.ubar``)."""
+
+    status: str
+    reason: str
+    iterations: int
+    trials: int
+    seconds: float
+    cost_history: list[float]
+    term_history: list[dict]
+    estimation_error_history: list[float]
+    K_history: list[float]
+    first: Experiment
+    best: Experiment
+    dy_minus_estimate: np.ndarray
+    dy_minus_true: np.ndarray
+    jacobian_estimate: np.ndarray
+    jacobian_true: np.ndarray
+    metrics: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        """JSON-ready summary (the CLI's --json)."""
+        c = self.cost_history
+        return {
+            "status": self.status,
+            "reason": self.reason,
+            "cost_history": c,
+            "final_cost": c[-1] if c else None,
+            "cost_monotone": bool(all(b <= a for a, b in zip(c, c[1:]))),
+            "estimation_error_history": self.estimation_error_history,
+            "iterations": self.iterations,
+            "trials": self.trials,
+            "seconds": self.seconds,
+            **self.metrics,
+        }
+
+
+class ILCLearner:
+    """Learns ū for ``biped`` under ``settings``; ``run`` performs iterations, with checkpoints."""
+
+    def __init__(self, biped: Biped, settings: ILCSettings, contact: int = 0):
+        s = settings
+        n = biped.nq
+        self.biped, self.s = biped, s
+        self.plant = PDPlant(biped, s.kp, s.kd, s.t1, s.samples, contact)
+        for name in ("lam_y", "lam_u"):
+            if len(getattr(s.weights, name)) != n:
+                raise PinbipedError(f"weights.{name} needs {n} entries for {biped.name}, got {len(getattr(s.weights, name))}")
+        self.cost = Cost(self.plant.t, s.weights, self.plant.toe_height, self.plant.toe_height_gradient)
+        if s.x0 is not None:
+            x0 = np.asarray(s.x0, dtype=float)
+        else:
+            _, x0 = biped.default_state()
+        if x0.shape != (2 * n,) or not np.all(np.isfinite(x0)):
+            raise PinbipedError(f"x0 needs {2 * n} finite numbers (view angles, then rates), got {np.asarray(s.x0).tolist()}")
+        self.x0 = x0
+        self.y0, self.dy0 = x0[:n], x0[n:]
+        self.y_minus = self.plant.pre_impact_angles(self.y0)  # y_d(t1) = C⁻¹ y_t0 (kinematics only)
+        self.dy_minus_true = self.plant.true_pre_impact_velocity(self.y_minus, self.dy0)  # reporting only
+        self.jacobian_true = self.plant.true_inverse_jacobian(self.y0, self.dy0)  # reporting only
+        self.rls = RLS(n, 2 * n + 1, s.rho, s.alpha)
+        self._rng = np.random.default_rng(0)
+        self.ubar = np.zeros((s.samples + 1, n))
+        self.K = s.K
+        self.iteration = 0
+        self.trials = 0
+        self.rises = 0
+        self.cost_history: list[float] = []
+        self.term_history: list[dict] = []
+        self.est_history: list[float] = []
+        self.K_history: list[float] = []
+        self.status, self.reason = "running", ""
+        self.current: Experiment | None = None
+        self.first: Experiment | None = None
+        self.best_cost, self.best_ubar = math.inf, self.ubar
+
+    # ------------------------------------------------------------------ pieces
+    def _trial(self, x0, ubar) -> Experiment:
+        self.trials += 1
+        return self.plant.run(x0, ubar)
+
+    def _learn_impact(self, e: Experiment) -> None:
+        if e.status == "nan":
+            return
+        X = np.concatenate([e.y_post - self.y0, e.dy_post - self.dy0, [1.0]])
+        self.rls.update(X, e.dy[-1])
+
+    @property
+    def dy_minus_estimate(self) -> np.ndarray:
+        """ỹ_d⁻ (Eq. 31): the last column of Φ."""
+        return self.rls.Phi[:, -1].copy()
+
+    def reference(self) -> np.ndarray:
+        """The estimated reference ỹ_d(t) (Eq. 32)."""
+        return self.cost.reference(self.dy_minus_estimate, self.y_minus)
+
+    def _cost(self, e: Experiment) -> float:
+        if e.status == "nan":
+            return math.inf
+        return self.cost.value(e.ubar, e.y, self.reference())
+
+    def _record(self) -> None:
+        e = self.current
+        terms = self.cost.terms(e.ubar, e.y, self.reference())
+        self.cost_history.append(terms["total"])
+        self.term_history.append(terms)
+        self.est_history.append(float(np.linalg.norm(self.dy_minus_estimate - self.dy_minus_true)))
+        self.K_history.append(self.K)
+        if terms["total"] < self.best_cost:
+            self.best_cost, self.best_ubar = terms["total"], e.ubar
+
+    def start(self) -> None:
+        """Step 1: the first experiment with ū = 0; the first RLS update."""
+        e = self._trial(self.x0, self.ubar)
+        self.first = e
+        if e.status == "nan":
+            self.status, self.reason = "nan", "the first trial blew up; lower the step (more samples) or the gains"
+            self.current = e
+            return
+        self._learn_impact(e)
+        self.current = e
+        self._record()
+
+    def adjoint(self, e: Experiment, u_a: np.ndarray, eps: float) -> np.ndarray:
+        """(δΣ̄(ū))*(u_a) from experiments alone (Eqs. 2, 5, 26): 2 or 3 trials' worth."""
+        s = self.s
+        if s.law == "2step":
+            probe = self._trial(self.x0, e.ubar + eps * reverse(u_a))
+            self._learn_impact(probe)
+            return reverse(probe.y - e.y) / eps
+        psi0 = np.concatenate([e.y[-1], -e.dy[-1]])
+        if s.reverse_input == "derived":
+            w = reverse(e.ubar) - 2.0 * self.plant.kd * reverse(e.dy)
+        else:
+            w = self.plant.kp * reverse(e.y) - self.plant.kd * reverse(e.dy)
+        base = self._trial(psi0, w)
+        probe = self._trial(psi0, w + eps * reverse(u_a))
+        return reverse(probe.y - base.y) / eps
+
+    def iterate(self) -> None:
+        """One learning update (Eqs. 33-35 or 37-38) with step control."""
+        s = self.s
+        e = self.current
+        g_y = self.cost.grad_y(e.y, self.reference())
+        eps = s.eps
+        peak = float(np.abs(g_y).max())
+        if s.probe is not None and peak * eps > s.probe:
+            eps = s.probe / peak
+        for _ in range(4):  # a probe that blows up is retried ten times smaller
+            grad = self.cost.grad_u(e.ubar) + self.adjoint(e, g_y, eps)
+            if np.all(np.isfinite(grad)):
+                break
+            eps *= 0.1
+        if s.dither > 0:  # persistent excitation of the impact-map estimate about the current gait
+            n = self.biped.nq
+            a, b = self._rng.uniform(-1.0, 1.0, (2, n)) * s.dither
+            ramp = (self.plant.t / s.t1)[:, None]
+            self._learn_impact(self._trial(self.x0, e.ubar + a + b * ramp))
+        if not np.all(np.isfinite(grad)):
+            self.status, self.reason = "nan", f"iteration {self.iteration + 1}: the probing trial blew up"
+            return
+        while True:
+            cand = e.ubar - self.K * grad
+            trial = self._trial(self.x0, cand)
+            new, old = self._cost(trial), self._cost(e)  # both under the estimate the gradient used
+            if not s.step_control:
+                break
+            fell = trial.status == "fell" and e.status != "fell"
+            if trial.status != "nan" and not fell and new < old:
+                break
+            self.K *= 0.5
+            if self.K < s.K_min:
+                self.status, self.reason = "stalled", f"iteration {self.iteration + 1}: no step down to K = {s.K_min:g} lowers the cost"
+                return
+        self.iteration += 1
+        if trial.status == "nan" or (trial.status == "fell" and e.status != "fell"):
+            self.status = trial.status
+            what = "fell" if trial.status == "fell" else "blew up"
+            self.reason = f"iteration {self.iteration}: the robot {what} in the trial; keeping the best iterate"
+            return
+        self._learn_impact(trial)  # Eq. 30 with the new forward trial's data
+        self.current = trial
+        self._record()
+        if s.step_control:
+            self.K = min(self.K * s.grow, s.K_max)
+        else:
+            self.rises = self.rises + 1 if new > old else 0
+            if self.rises >= s.patience:
+                self.status, self.reason = "diverged", f"the cost rose {s.patience} iterations in a row (last {new:.4g})"
+
+    # ------------------------------------------------------------------ runs
+    def run(self, iterations: int, checkpoint: str | Path | None = None, every: int = 100, progress: bool = False) -> LearnResult:
+        """Learn until ``iterations`` updates are done (counting those of a resumed run)."""
+        t_start = time.perf_counter()
+        if self.current is None:
+            self.start()
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=iterations, initial=self.iteration, unit="it", desc=f"ILC {self.s.law}")
+        try:
+            while self.status == "running" and self.iteration < iterations:
+                self.iterate()
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix(cost=f"{self.cost_history[-1]:.4g}", K=f"{self.K:.3g}")
+                if checkpoint is not None and self.iteration % every == 0:
+                    self.save(checkpoint)
+        except KeyboardInterrupt:
+            self.status, self.reason = "interrupted", f"interrupted after {self.iteration} iterations"
+        finally:
+            if bar is not None:
+                bar.close()
+        if self.status == "running":
+            self.status = "done"
+        if checkpoint is not None:
+            self.save(checkpoint)
+        return self.result(time.perf_counter() - t_start)
+
+    def result(self, seconds: float = 0.0) -> LearnResult:
+        """The run so far, with the metrics of the best iterate's experiment."""
+        best = self.current  # the last accepted trial; re-run the best input if that is another one
+        if self.best_ubar is not best.ubar and not np.array_equal(self.best_ubar, best.ubar):
+            best = self.plant.run(self.x0, self.best_ubar)
+        return LearnResult(
+            self.status,
+            self.reason,
+            self.iteration,
+            self.trials,
+            seconds,
+            list(self.cost_history),
+            list(self.term_history),
+            list(self.est_history),
+            list(self.K_history),
+            self.first,
+            best,
+            self.dy_minus_estimate,
+            self.dy_minus_true,
+            self.rls.Phi[:, :-1].copy(),
+            self.jacobian_true,
+            gait_metrics(self, best),
+        )
+
+    # ------------------------------------------------------------------ checkpoints
+    def save(self, path: str | Path) -> None:
+        """Everything needed to continue bit-identically, written atomically (.npz)."""
+        path = Path(path)
+        tmp = path.with_name(path.name + ".tmp.npz")
+        arrays = {
+            "settings": np.array(self.s.to_json()),
+            "robot": np.array(self.biped.name),
+            "ubar": self.current.ubar,
+            "best_ubar": self.best_ubar,
+            "scalars": np.array([self.K, self.iteration, self.trials, self.rises, self.best_cost]),
+            "cost_history": np.array(self.cost_history),
+            "est_history": np.array(self.est_history),
+            "K_history": np.array(self.K_history),
+            "terms": np.array(json.dumps(self.term_history)),
+            "status": np.array(json.dumps([self.status, self.reason])),
+            "first_ubar": self.first.ubar,
+            **{f"rls_{k}": v for k, v in self.rls.state().items()},
+        }
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+        os.replace(tmp, path)
+
+    @classmethod
+    def resume(cls, biped: Biped, settings: ILCSettings, path: str | Path) -> ILCLearner:
+        """A learner continuing the checkpoint at ``path`` (same robot and settings, or PinbipedError)."""
+        try:
+            z = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as exc:
+            raise PinbipedError(f"cannot read checkpoint {path}: {exc}") from None
+        if str(z["robot"]) != biped.name or str(z["settings"]) != settings.to_json():
+            raise PinbipedError(f"checkpoint {path} is of another run (robot or settings differ); start without --resume")
+        self = cls(biped, settings)
+        K, it, trials, rises, best = z["scalars"]
+        self.K, self.iteration, self.trials, self.rises, self.best_cost = float(K), int(it), int(trials), int(rises), float(best)
+        self.cost_history = [float(c) for c in z["cost_history"]]
+        self.est_history = [float(c) for c in z["est_history"]]
+        self.K_history = [float(c) for c in z["K_history"]]
+        self.term_history = json.loads(str(z["terms"]))
+        self.rls.restore({k[4:]: z[k] for k in z.files if k.startswith("rls_")})
+        status, reason = json.loads(str(z["status"]))
+        self.status, self.reason = ("running", "") if status in ("done", "interrupted") else (status, reason)
+        self.first = self.plant.run(self.x0, z["first_ubar"])
+        self.current = self.plant.run(self.x0, z["ubar"])
+        self.best_ubar = z["best_ubar"]
+        return self
+
+
+def gravity_stiffness(biped: Biped, contact: int = 0) -> np.ndarray:
+    """Diagonal of ∂²U/∂θ² at the upright posture [N m/rad] (negative: gravity tips that angle over)."""
+    import pinocchio as pin
+
+    cm = biped.contacts[contact]
+    q, _ = biped.from_view(contact, np.zeros(2 * biped.nq))
+    dg = pin.computeGeneralizedGravityDerivatives(cm.model, cm.data, q)
+    Pinv = np.linalg.inv(cm.view_P)
+    return np.diag(Pinv.T @ dg @ Pinv).copy()
+
+
+def stable_samples(biped: Biped, kp, kd, t1: float, y, contact: int = 0) -> int:
+    """RK4 steps on [0, t1] keeping |λ| h <= 0.75 for the fastest mode of the PD loop at the angles
+    ``y`` (RK4's real-axis limit is 2.79; the margin covers the change of M along a step)."""
+    from pinbiped.dynamics import mass_matrix
+
+    cm = biped.contacts[contact]
+    n = biped.nq
+    q, _ = biped.from_view(contact, np.concatenate([np.asarray(y, dtype=float), np.zeros(n)]))
+    Pinv = np.linalg.inv(cm.view_P)
+    M = Pinv.T @ mass_matrix(cm, q) @ Pinv
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, np.diag(kp)), -np.linalg.solve(M, np.diag(kd))]])
+    lam = float(np.abs(np.linalg.eigvals(A)).max())
+    return max(160, int(math.ceil(t1 * lam / 7.5)) * 10)
+
+
+def gait_metrics(learner: ILCLearner, e: Experiment) -> dict:
+    """Walking checks of a trial: periodicity after the touchdown, toe clearance, step, fall."""
+    s = learner.s
+    n = learner.biped.nq
+    mid = 0.5 * s.t1
+    if e.status == "nan":
+        return {"terminal_periodicity_error": None, "min_toe_clearance_mid": None, "fell": True}
+    window = np.abs(e.t - mid) <= 0.5 * s.weights.dt_mid
+    inner = (e.t > 0.1 * s.t1) & (e.t < 0.9 * s.t1)
+    x_post = np.concatenate([e.y_post, e.dy_post])
+    return {
+        "terminal_periodicity_error": float(np.linalg.norm(x_post - learner.x0)),
+        "terminal_angle_error": float(np.abs(e.y_post - learner.y0).max()),
+        "terminal_rate_error": float(np.abs(e.dy_post - learner.dy0).max()),
+        "min_toe_clearance_mid": float(e.toe[window].min()),
+        "toe_height_mid": float(np.interp(mid, e.t, e.toe)),
+        "min_toe_height_inner": float(e.toe[inner].min()),
+        "toe_height_t1": float(e.toe[-1]),
+        "step_length": float(e.step[0]),
+        "fell": e.status == "fell",
+        "trial_status": e.status,
+        "h_d": s.weights.h_d,
+        "max_input": float(np.abs(e.ubar).max()),
+        "n": n,
+    }

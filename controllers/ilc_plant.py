@@ -1,0 +1,231 @@
+"""The black box the Satoh–Fujimoto learner experiments on: the PD-closed-loop robot Σ̄ (Eq. 13).
+
+One experiment runs the robot pinned at its stance contact over [t0, t1] from an initial state in
+the paper's coordinates (the robot's view: angles θ, rates θ̇) with a sampled feedforward input ū,
+and returns what a laboratory would record: the output y = θ and its rate on the sample grid, the
+swing contact's height (from the robot's frames), and the state just after the touchdown the robot
+makes at t1 (its inelastic impact and relabelling, in the view of the new stance). The learner
+sees nothing else of the model.
+
+Input u is the generalised force conjugate to θ (Eq. 8: u = S v for the kneed biped); the joint
+torques are τ = Pᵀ u for θ = P q + c, so u = -K_P θ - K_D θ̇ + ū becomes
+τ = -Pᵀ K_P P q - Pᵀ K_D P v + Pᵀ (ū - K_P c). Integration is fixed-step RK4 on the sample grid
+(ū linear between samples), in Pinocchio's coordinates with its ABA.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from pinbiped import Biped, PinbipedError
+from pinbiped.impact import impact
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """What one trial records. t: sample times [s] (N+1,); y, dy: output θ [rad] and rate [rad/s]
+    (N+1, n); ubar: the feedforward input [N m] (N+1, n); toe: swing-contact height [m] (N+1,);
+    fall: fall-frame height [m] (N+1,) (inf without one); y_post, dy_post: the state just after the
+    touchdown at t1 in the new stance's view [rad], [rad/s]; step: new contact relative to the old,
+    (x, z) [m]; status: 'ok', 'fell' (fall frame below the spec's height), 'nan' (the state blew up)
+    or 'invalid impact' (the old stance would not lift off)."""
+
+    t: np.ndarray
+    y: np.ndarray
+    dy: np.ndarray
+    ubar: np.ndarray
+    toe: np.ndarray
+    fall: np.ndarray
+    y_post: np.ndarray
+    dy_post: np.ndarray
+    step: np.ndarray
+    status: str
+
+
+class PDPlant:
+    """The closed loop Σ̄ of one biped: PD gains ``kp`` [N m/rad], ``kd`` [N m s/rad] on the view
+    angles, horizon ``t1`` [s] from t0 = 0, ``samples`` RK4 steps, pinned at ``contact``."""
+
+    def __init__(self, biped: Biped, kp, kd, t1: float, samples: int, contact: int = 0):
+        cm = biped.contacts[contact]
+        n = biped.nq
+        if len(cm.others) != 1:
+            raise PinbipedError(f"{biped.name}: the ILC learner needs a biped (two contacts), it has {len(biped.contacts)}")
+        if not cm.actuated.all():
+            free = [cm.model.names[j] for j in range(1, cm.model.njoints) if not cm.actuated[cm.model.idx_vs[j]]]
+            raise PinbipedError(
+                f"{biped.name}: the ILC learner needs every joint actuated (u conjugate to θ); unactuated: {free}"
+                " (a point foot may declare ankle_actuated = true in the spec)"
+            )
+        if cm.view_P.shape != (n, n):
+            raise PinbipedError(f"{biped.name}: the view has {cm.view_P.shape[0]} angles for {n} joints")
+        if not (np.isfinite(t1) and t1 > 0):
+            raise PinbipedError(f"t1 must be a positive time [s], got {t1}")
+        if int(samples) < 4:
+            raise PinbipedError(f"samples must be at least 4, got {samples}")
+        kp = np.broadcast_to(np.asarray(kp, dtype=float), (n,)).copy()
+        kd = np.broadcast_to(np.asarray(kd, dtype=float), (n,)).copy()
+        if not (np.all(np.isfinite(kp)) and np.all(np.isfinite(kd)) and kp.min() > 0 and kd.min() > 0):
+            raise PinbipedError(f"PD gains must be positive (Eq. 13), got kp={kp.tolist()}, kd={kd.tolist()}")
+        self.biped, self.contact, self.n = biped, contact, n
+        self.other = cm.others[0]
+        self.kp, self.kd = kp, kd
+        self.t1 = float(t1)
+        self.samples = int(samples)
+        self.t = np.linspace(0.0, self.t1, self.samples + 1)
+        self.P, self.c = cm.view_P, cm.view_c
+        self.Pinv = np.linalg.inv(cm.view_P)
+        self.Kq = cm.view_P.T @ (kp[:, None] * cm.view_P)
+        self.Kv = cm.view_P.T @ (kd[:, None] * cm.view_P)
+        new = biped.contacts[self.other]
+        # y+ = C y- + c_C: the leg exchange of Eq. 11 from the robot's relabel map
+        self.C = new.view_P @ new.joint_D @ cm.link_P @ self.Pinv
+        self.C_offset = new.view_P @ new.joint_D @ (cm.link_P @ (-self.Pinv @ self.c) + cm.link_c - new.link_c) + new.view_c
+        self._model, self._data = cm.model, cm.data
+        self._points = cm.points
+        self._has_fall = biped.spec.guard.fall_frame is not None
+        self._fall_height = biped.spec.guard.fall_height
+
+    # ------------------------------------------------------------------ the experiment
+    def run(self, x0, ubar) -> Experiment:
+        """One trial from view state ``x0`` = (θ, θ̇) with input samples ``ubar`` (N+1, n)."""
+        n, N = self.n, self.samples
+        x0 = np.asarray(x0, dtype=float)
+        ubar = np.asarray(ubar, dtype=float)
+        if ubar.shape != (N + 1, n):
+            raise PinbipedError(f"input must have shape {(N + 1, n)}, got {ubar.shape}")
+        q, v = self.biped.from_view(self.contact, x0)
+        h = self.t1 / N
+        tb = (ubar - self.kp * self.c) @ self.P  # Pᵀ(ū - K_P c), row per sample
+        tmid = 0.5 * (tb[:-1] + tb[1:])
+        Q = np.empty((N + 1, n))
+        V = np.empty((N + 1, n))
+        Q[0], V[0] = q, v
+        m, d, Kq, Kv, aba = self._model, self._data, self.Kq, self.Kv, pin.aba
+        h2, h6 = 0.5 * h, h / 6.0
+        for k in range(N):
+            a1 = aba(m, d, q, v, tb[k] - Kq @ q - Kv @ v)
+            q2 = q + h2 * v
+            v2 = v + h2 * a1
+            a2 = aba(m, d, q2, v2, tmid[k] - Kq @ q2 - Kv @ v2)
+            q3 = q + h2 * v2
+            v3 = v + h2 * a2
+            a3 = aba(m, d, q3, v3, tmid[k] - Kq @ q3 - Kv @ v3)
+            q4 = q + h * v3
+            v4 = v + h * a3
+            a4 = aba(m, d, q4, v4, tb[k + 1] - Kq @ q4 - Kv @ v4)
+            q = q + h6 * (v + 2.0 * (v2 + v3) + v4)
+            v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+            Q[k + 1], V[k + 1] = q, v
+        return self._record(Q, V, ubar)
+
+    def _record(self, Q: np.ndarray, V: np.ndarray, ubar: np.ndarray) -> Experiment:
+        n = self.n
+        y = Q @ self.P.T + self.c
+        dy = V @ self.P.T
+        nan = np.full(n, np.nan)
+        if not (np.all(np.isfinite(Q)) and np.all(np.isfinite(V))):
+            bad = np.full(self.samples + 1, np.nan)
+            return Experiment(self.t, y, dy, ubar, bad, bad, nan, nan, np.full(2, np.nan), "nan")
+        _, z = self._points.positions(Q.T)
+        toe = z[0]
+        fall = z[-1] if self._has_fall else np.full(toe.shape, np.inf)
+        res = impact(self.biped, self.contact, self.other, Q[-1], V[-1])
+        x_post = self.biped.to_view(self.other, res.q_post, res.v_post)
+        status = "ok"
+        if self._has_fall and fall.min() < self._fall_height:
+            status = "fell"
+        elif not res.valid:
+            status = "invalid impact"
+        return Experiment(self.t, y, dy, ubar, toe, fall, x_post[:n], x_post[n:], res.step_vector, status)
+
+    # ------------------------------------------------------------------ kinematics for the cost
+    def toe_height_gradient(self, y: np.ndarray) -> np.ndarray:
+        """∂h/∂y of the swing contact's height [m/rad] at each sample of y (N+1, n) -> (N+1, n):
+        from the robot's frames (Eq. 17 is the kneed biped's closed form of the same)."""
+        Q = (y - self.c) @ self.Pinv.T
+        pts = self._points
+        psi = pts.P @ Q.T + pts.c[:, None]  # joint pitches (njoints, S)
+        # z = B cos ψ - A sin ψ per frame row; dz/dψ = -B sin ψ - A cos ψ
+        dz_dpsi = -(pts.B[0][:, None] * np.sin(psi) + pts.A[0][:, None] * np.cos(psi))  # (njoints, S)
+        dz_dq = dz_dpsi.T @ pts.P  # (S, nq)
+        return dz_dq @ self.Pinv
+
+    def toe_height(self, y: np.ndarray) -> np.ndarray:
+        """Swing-contact height [m] at each sample of y (N+1, n)."""
+        Q = (y - self.c) @ self.Pinv.T
+        return self._points.positions(Q.T)[1][0]
+
+    def pre_impact_angles(self, y_post: np.ndarray) -> np.ndarray:
+        """The angles y- whose leg exchange is y_post: C⁻¹ (y_post - c_C)."""
+        return np.linalg.solve(self.C, np.asarray(y_post) - self.C_offset)
+
+    # ------------------------------------------------------------------ the model's impact (reporting, tests)
+    def impact_matrix(self, y_minus: np.ndarray) -> np.ndarray:
+        """Π(y⁻) in view coordinates, ẏ⁺ = Π ẏ⁻ (Eq. 12), from the robot's impact model. The learner
+        never calls it; it reports the RLS estimation error against it."""
+        n = self.n
+        q, _ = self.biped.from_view(self.contact, np.concatenate([y_minus, np.zeros(n)]))
+        Pi = np.empty((n, n))
+        for j in range(n):
+            res = impact(self.biped, self.contact, self.other, q, self.Pinv @ np.eye(n)[j])
+            Pi[:, j] = self.biped.to_view(self.other, res.q_post, res.v_post)[n:]
+        return Pi
+
+    def true_pre_impact_velocity(self, y_minus: np.ndarray, dy_post: np.ndarray) -> np.ndarray:
+        """ẏ⁻ = g_Π: the pre-impact rates the model's impact maps to ``dy_post`` (Eq. 15)."""
+        return np.linalg.solve(self.impact_matrix(y_minus), dy_post)
+
+    def true_inverse_jacobian(self, y_post: np.ndarray, dy_post: np.ndarray, step: float = 1e-6) -> np.ndarray:
+        """∂g_Π/∂(y⁺, ẏ⁺) at (y_post, dy_post) from the model (central differences in y⁺), (n, 2n)."""
+        n = self.n
+
+        def g(yp):
+            return self.true_pre_impact_velocity(self.pre_impact_angles(yp), dy_post)
+
+        J = np.empty((n, 2 * n))
+        for j in range(n):
+            d = np.zeros(n)
+            d[j] = step
+            J[:, j] = (g(y_post + d) - g(y_post - d)) / (2 * step)
+        J[:, n:] = np.linalg.inv(self.impact_matrix(self.pre_impact_angles(y_post)))
+        return J
+
+    def trajectory(self, e: Experiment, steps: int = 1):
+        """The trial as a ``Trajectory`` (for the viewer and plots), repeated ``steps`` times as a
+        walk: each repetition starts where the previous touchdown put the new stance contact."""
+        from pinbiped import Trajectory
+
+        n, S = self.n, e.t.size
+        Q = (e.y - self.c) @ self.Pinv.T
+        V = e.dy @ self.Pinv.T
+        rows_t, rows_q, rows_v, rows_c, rows_s, rows_x = [], [], [], [], [], []
+        x_stance = 0.0
+        for k in range(steps):
+            c = self.contact if k % 2 == 0 else self.other
+            cm = self.biped.contacts[c]
+            # the same motion in the mirrored stance: equal view angles, that contact's pinned coordinates
+            Pc = np.linalg.inv(cm.view_P)
+            rows_q.append((e.y - cm.view_c) @ Pc.T if c != self.contact else Q)
+            rows_v.append(e.dy @ Pc.T if c != self.contact else V)
+            rows_t.append(e.t + k * self.t1)
+            rows_c.append(np.full(S, c))
+            rows_s.append(np.full(S, k))
+            rows_x.append(np.full(S, x_stance))
+            x_stance += float(e.step[0])
+        return Trajectory(
+            self.biped.name,
+            self.biped.slope,
+            np.concatenate(rows_t),
+            np.concatenate(rows_q),
+            np.concatenate(rows_v),
+            np.zeros((steps * S, n)),
+            np.concatenate(rows_c),
+            np.concatenate(rows_s),
+            np.concatenate(rows_x),
+            status="ok" if e.status == "ok" else "fell",
+            reason=f"ILC trial: {e.status}",
+        )

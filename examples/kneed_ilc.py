@@ -1,0 +1,139 @@
+"""Satoh & Fujimoto, "Gait generation for a biped robot with knees and torso via trajectory learning
+and state-transition estimation", §5 on pinbiped's kneed biped with torso: Figs. 4-6 regenerated
+and the evidence for each reading that differs from the print.
+
+    python examples/kneed_ilc.py [--iterations N] [--out DIR] [--json]
+
+Writes cost.png (Fig. 4), estimation_error.png (Fig. 5), stick.png (Fig. 6), learned.html (the
+learned motion, four steps) and summary.json; prints paper | pinbiped | note.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from controllers.ilc import ILCLearner, ILCSettings, gravity_stiffness
+from pinbiped import Biped
+from pinbiped.report import paper_table
+from pinbiped.viz.plots import series, stick_diagrams
+from pinbiped.viz.scene import gait_scene, recording_visualizer, write_html
+
+
+def adjoint_error(biped: Biped, settings: ILCSettings) -> float:
+    """Largest relative error of ⟨L* a, b⟩ (experiments, Eq. 5) vs ⟨a, L b⟩ (forward differences)."""
+    L = ILCLearner(biped, settings)
+    L.start()
+    e = L.current
+    a = L.cost.grad_y(e.y, L.reference())
+    adj = L.adjoint(e, a, 1e-3 / np.abs(a).max())
+    w = L.cost.quad[:, None]
+    rng = np.random.default_rng(0)
+    errs = []
+    for _ in range(3):
+        b = rng.standard_normal(e.ubar.shape)
+        Lb = (L.plant.run(L.x0, e.ubar + 1e-6 * b).y - e.y) / 1e-6
+        errs.append(abs(np.sum(w * adj * b) - np.sum(w * a * Lb)) / abs(np.sum(w * a * Lb)))
+    return max(errs)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--iterations", type=int, default=1000, help="learning updates of the default run (paper: 5000)")
+    ap.add_argument("--out", default="out/kneed_ilc", help="output directory")
+    ap.add_argument("--json", action="store_true", help="print the summary as JSON")
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    biped = Biped.from_urdf("kneed_torso")
+
+    printed = ILCLearner(biped, ILCSettings.paper()).run(200)
+    default = ILCSettings.default(biped)
+    learner = ILCLearner(biped, default)
+    res = learner.run(args.iterations, progress=not args.json)
+    m = res.metrics
+    stiff = gravity_stiffness(biped)
+    paper_gains = ILCSettings.paper(samples=default.samples)
+    errs = {
+        "3-step, derived w̄, printed gains": adjoint_error(biped, replace_law(paper_gains, "3step")),
+        "2-step, printed gains": adjoint_error(biped, paper_gains),
+        "3-step, derived w̄, default gains": adjoint_error(biped, default),
+        "3-step, Eq. 26 w̄, default gains": adjoint_error(biped, replace_law(default, "3step", "printed")),
+        "2-step, default gains": adjoint_error(biped, replace_law(default, "2step")),
+    }
+
+    it = np.arange(len(res.cost_history))
+    series(it, {"cost": res.cost_history}, out / "cost.png", "iteration", "Γ", "Fig. 4: cost (default settings)", logy=True)
+    series(
+        it, {"error": res.estimation_error_history}, out / "estimation_error.png", "iteration", "|ỹd⁻ - ẏd⁻| [rad/s]", "Fig. 5", logy=True
+    )
+    stick_diagrams(
+        [
+            ("before learning (ū = 0)", biped, learner.plant.trajectory(res.first)),
+            ("after learning", biped, learner.plant.trajectory(res.best)),
+        ],
+        out / "stick.png",
+        "Fig. 6: initial and terminal times",
+    )
+    vis = recording_visualizer()
+    gait_scene(vis, [(biped, learner.plant.trajectory(res.best, 4))])
+    write_html(vis, out / "learned.html", "pinbiped: kneed biped, learned by ILC")
+
+    rows = [
+        (
+            "§5 as printed",
+            "walks after 5000 it.",
+            f"{printed.status} after {printed.iterations} it.",
+            f"first trial: {printed.first.status}; {printed.reason}",
+        ),
+        (
+            "gravity stiffness ∂²U/∂θ² (torso, femur, tibia)",
+            "-",
+            ", ".join(f"{s:.1f}" for s in stiff[:3]) + " N m/rad",
+            "printed k_p = 20, 10, 10 are below: the PD loop alone falls",
+        ),
+        ("default gains k_p", "20, 10, 10, 10, 10", ", ".join(f"{k:.0f}" for k in default.kp), "10 + 1.5 max(0, -∂²U/∂θ²) (Remark 1)"),
+        ("RK4 samples on [0, t1]", "not stated", f"{default.samples}", "|λ| h <= 0.75 for the stiffest PD-loop mode"),
+        ("t1", "not stated", f"{default.t1} s", "ν2's window mid ± Δt̄ = ±0.3 s needs t1 >= 0.6; 0.8 leaves 0.1 s each side"),
+        ("Eq. 20", "½(1 - cos)", "½(1 + cos)", "the printed form is 0 at mid-step (Fig. 3 shows 1)"),
+    ]
+    rows += [
+        (f"adjoint error, {k}", "'arbitrary precision' (Remark 1)", f"{v * 100:.2f} %", "vs forward differences") for k, v in errs.items()
+    ]
+    rows += [
+        (
+            "cost (Fig. 4)",
+            "decreases monotonically",
+            f"{res.cost_history[0]:.4g} -> {res.cost_history[-1]:.4g}",
+            f"monotone: {res.summary()['cost_monotone']}",
+        ),
+        (
+            "estimation error (Fig. 5)",
+            "decreases",
+            f"{res.estimation_error_history[0]:.3g} -> {res.estimation_error_history[-1]:.3g} rad/s",
+            "RLS α = 2 shrinks the Jacobian: see note",
+        ),
+        (
+            "terminal periodicity error",
+            "periodic gait",
+            f"{m['terminal_periodicity_error']:.3g}",
+            f"angles {m['terminal_angle_error']:.3g} rad, rates {m['terminal_rate_error']:.3g} rad/s",
+        ),
+        ("toe at mid-step (Fig. 6)", f">= h_d = {m['h_d']} m", f"{m['min_toe_clearance_mid']:.3f} m", "min over mid ± Δt̄/2"),
+        ("step length", "-", f"{m['step_length']:.3f} m", "Eq. 39 lands the swing toe under the hip"),
+    ]
+    paper_table(rows, out, args.json)
+    return 0
+
+
+def replace_law(s: ILCSettings, law: str, reverse_input: str = "derived") -> ILCSettings:
+    from dataclasses import replace
+
+    return replace(s, law=law, reverse_input=reverse_input)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

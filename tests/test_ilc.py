@@ -1,0 +1,176 @@
+"""Satoh–Fujimoto ILC: the cost pieces, the black-box plant, variational symmetry, RLS, the learner."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controllers.ilc import ILCLearner, ILCSettings, gravity_stiffness
+from controllers.ilc_cost import nu1, nu2, penalty, penalty_slope, reverse, trapezoid_weights
+from controllers.ilc_plant import PDPlant
+from controllers.rls import RLS
+from pinbiped import Biped, PinbipedError
+from pinbiped.impact import impact
+
+X0 = np.array([0.0, -0.12, 0.12, -0.12, -0.12, 0.0, 2.5, 0.1, 4.5, -2.5])
+LARGE = {"kp": (84.0, 130.0, 150.0, 10.0, 10.0), "kd": (8.0, 13.0, 15.0, 3.0, 3.0), "samples": 320}
+
+
+@pytest.fixture(scope="module")
+def kneed():
+    return Biped.from_urdf("kneed_torso")
+
+
+def test_filters_and_penalty():
+    t = np.linspace(0.0, 0.8, 801)
+    n1 = nu1(t, 0.8, 0.08)
+    assert n1[t < 0.72 - 1e-9].max() == 0.0 and n1[-1] == pytest.approx(1.0)
+    n2 = nu2(t, 0.0, 0.8, 0.3)
+    assert n2[400] == pytest.approx(1.0) and n2[np.abs(t - 0.4) > 0.3 + 1e-9].max() == 0.0
+    assert nu2(t, 0.0, 0.8, 0.3, printed=True)[400] == pytest.approx(0.0)  # Eq. 20 as printed
+    h_d = 0.05
+    h = np.linspace(-0.02, 0.07, 901)
+    F = penalty(h, h_d)
+    assert penalty(np.array([0.0]), h_d)[0] == pytest.approx(-h_d) and penalty(np.array([h_d]), h_d)[0] == 0.0
+    fd = np.gradient(F, h)
+    assert np.abs(fd[5:-5] - penalty_slope(h, h_d)[5:-5]).max() < 3e-3  # Eq. 23 is F's derivative (kinks: O(dh))
+    assert trapezoid_weights(t).sum() == pytest.approx(0.8)
+    assert np.array_equal(reverse(reverse(n1)), n1)
+
+
+def test_toe_height_matches_eq17(kneed):
+    plant = PDPlant(kneed, [20.0] * 5, [6.0] * 5, 0.8, 160)
+    rng = np.random.default_rng(3)
+    y = rng.uniform(-0.5, 0.5, (20, 5))
+    lF = lT = 0.5
+    h17 = lF * (np.cos(y[:, 1]) - np.cos(y[:, 3])) + lT * (np.cos(y[:, 2]) - np.cos(y[:, 4]))
+    assert np.abs(plant.toe_height(y) - h17).max() < 1e-12
+    dh23 = np.stack([0 * y[:, 0], -lF * np.sin(y[:, 1]), -lT * np.sin(y[:, 2]), lF * np.sin(y[:, 3]), lT * np.sin(y[:, 4])], 1)
+    assert np.abs(plant.toe_height_gradient(y) - dh23).max() < 1e-12
+    assert np.allclose(plant.C, np.eye(5)[[0, 3, 4, 1, 2]])  # Eq. 11 from the relabel map
+
+
+def test_experiment_impact_is_the_robots(kneed):
+    plant = PDPlant(kneed, [20.0] * 5, [6.0] * 5, 0.4, 80)
+    e = plant.run(X0, np.zeros((81, 5)))
+    q, v = kneed.from_view(0, np.concatenate([e.y[-1], e.dy[-1]]))
+    res = impact(kneed, 0, 1, q, v)
+    assert np.allclose(kneed.to_view(1, res.q_post, res.v_post), np.concatenate([e.y_post, e.dy_post]), atol=1e-12)
+    assert np.allclose(e.y_post, plant.C @ e.y[-1])
+
+
+def test_printed_gains_are_below_gravity_stiffness(kneed):
+    stiff = gravity_stiffness(kneed)  # torso, stance femur, stance tibia tip over under gravity
+    assert stiff[0] == pytest.approx(-10.0 * 9.81 * 0.5)  # mB g bB: torso mass 0.5 m above the hip
+    assert np.all(np.array([20.0, 10.0, 10.0]) + stiff[:3] < 0)
+
+
+def adjoint_errors(kneed, law, settings):
+    """⟨L* a, b⟩ from experiments (variational symmetry) vs ⟨a, L b⟩ with L b by forward differences."""
+    L = ILCLearner(kneed, ILCSettings.paper(law=law, **settings))
+    L.start()
+    e = L.current
+    a = L.cost.grad_y(e.y, L.reference())
+    adj = L.adjoint(e, a, 1e-3 / np.abs(a).max())
+    rng = np.random.default_rng(0)
+    w = L.cost.quad[:, None]
+    rel = []
+    for _ in range(3):
+        b = rng.standard_normal(e.ubar.shape)
+        d = 1e-6
+        Lb = (L.plant.run(L.x0, e.ubar + d * b).y - e.y) / d
+        lhs, rhs = np.sum(w * adj * b), np.sum(w * a * Lb)
+        rel.append(abs(lhs - rhs) / abs(rhs))
+    return max(rel)
+
+
+def test_variational_symmetry_adjoint(kneed):
+    """Eq. 5 with ψ the time-reversed trajectory and w̄ = R(ū) - 2 K_D R(ẏ) (3-step law) gives the
+    adjoint to < 0.5 % at the printed and at large PD gains. Using the trajectory itself (2-step law,
+    Remark 2) is off by > 50 % at the printed gains and within 5 % at large ones (Remark 1); Eq. 26's
+    printed w̄ is worse than the derived one."""
+    paper = {"samples": 320}
+    assert adjoint_errors(kneed, "3step", LARGE) < 5e-3
+    assert adjoint_errors(kneed, "3step", paper) < 5e-3
+    assert adjoint_errors(kneed, "2step", paper) > 0.5
+    assert adjoint_errors(kneed, "2step", LARGE) < 0.05
+    assert adjoint_errors(kneed, "3step", {**LARGE, "reverse_input": "printed"}) > 3 * adjoint_errors(kneed, "3step", LARGE)
+
+
+def test_rls_recovers_linear_map_exactly():
+    rng = np.random.default_rng(1)
+    Phi = rng.standard_normal((5, 11))
+    r = RLS(5, 11, rho=1.0, alpha=1e-10)
+    for _ in range(40):
+        X = rng.standard_normal(11)
+        r.update(X, Phi @ X)
+    assert np.abs(r.Phi - Phi).max() < 1e-8
+    with pytest.raises(PinbipedError):
+        RLS(5, 11, rho=1.5, alpha=1.0)
+
+
+def test_rls_estimates_impact_jacobian(kneed):
+    """Eqs. 29-31 on data of the kneed biped's impact near the periodic point: the estimate of
+    ∂g_Π/∂(y+, ẏ+) and of ẏd⁻ converges to the model's (the learner never uses the model)."""
+    plant = PDPlant(kneed, [20.0] * 5, [6.0] * 5, 0.8, 160)
+    y0, dy0 = X0[:5], X0[5:]
+    ym = plant.pre_impact_angles(y0)
+    dym = plant.true_pre_impact_velocity(ym, dy0)
+    r = RLS(5, 11, rho=1.0, alpha=1e-18)
+    rng = np.random.default_rng(2)
+    for _ in range(60):
+        y, dy = ym + 1e-6 * rng.standard_normal(5), dym + 1e-5 * rng.standard_normal(5)
+        q, v = kneed.from_view(0, np.concatenate([y, dy]))
+        res = impact(kneed, 0, 1, q, v)
+        xp = kneed.to_view(1, res.q_post, res.v_post)
+        r.update(np.concatenate([xp[:5] - y0, xp[5:] - dy0, [1.0]]), dy)
+    J = plant.true_inverse_jacobian(y0, dy0)
+    assert np.abs(r.Phi[:, :-1] - J).max() < 1e-3
+    assert np.abs(r.Phi[:, -1] - dym).max() < 1e-6
+
+
+def test_learning_decreases_cost_and_resumes_bit_identically(kneed, tmp_path):
+    s = ILCSettings.paper(law="3step", step_control=True, probe=1.0, **LARGE)
+    a = ILCLearner(kneed, s).run(40)
+    assert a.status == "done" and a.iterations == 40
+    c = a.cost_history
+    assert all(y < x for x, y in zip(c, c[1:])) and c[-1] < 0.5 * c[0]
+    ck = tmp_path / "ilc.npz"
+    ILCLearner(kneed, s).run(15, checkpoint=ck, every=4)
+    b = ILCLearner.resume(kneed, s, ck).run(40, checkpoint=ck)
+    assert b.cost_history == a.cost_history and b.estimation_error_history == a.estimation_error_history
+    assert np.array_equal(b.best.ubar, a.best.ubar)
+    with pytest.raises(PinbipedError, match="another run"):
+        ILCLearner.resume(kneed, ILCSettings.paper(law="2step", **LARGE), ck)
+
+
+def test_printed_example_falls_and_stops_cleanly(kneed):
+    """§5 read literally: the first trial already falls; the learner stops with a status, no crash."""
+    r = ILCLearner(kneed, ILCSettings.paper()).run(50)
+    assert r.first.status == "fell"
+    assert r.status in ("fell", "nan", "diverged", "stalled") and r.reason
+
+
+def test_learner_rejects_unfit_robots():
+    with pytest.raises(PinbipedError, match="biped"):
+        ILCLearner(Biped.from_urdf("rimless_wheel"), ILCSettings.paper(kp=(1.0,), kd=(1.0,)))
+    with pytest.raises(PinbipedError, match="law"):
+        ILCSettings.paper(law="4step")
+
+
+def test_cli_learn_ilc(tmp_path, capsys):
+    import json
+
+    from pinbiped.cli import main
+
+    ck = tmp_path / "ck.npz"
+    assert main(["learn", "ilc", "kneed_torso", "--iterations", "4", "--checkpoint", str(ck), "--out", str(tmp_path), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["iterations"] == 4 and len(doc["cost_history"]) == 5 and doc["cost_monotone"]
+    for key in ("final_cost", "estimation_error_history", "min_toe_clearance_mid", "terminal_periodicity_error", "seconds"):
+        assert key in doc
+    assert all((tmp_path / f).stat().st_size > 1000 for f in ("cost.png", "estimation_error.png", "stick.png"))
+    assert main(["learn", "ilc", "kneed_torso", "--iterations", "6", "--checkpoint", str(ck), "--resume", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["cost_history"][:5] == doc["cost_history"]
+    assert main(["learn", "ilc", "rimless_wheel", "--iterations", "2"]) == 2
+    assert "needs a biped" in capsys.readouterr().err
