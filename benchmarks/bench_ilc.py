@@ -1,5 +1,7 @@
 """Satoh–Fujimoto ILC: wall time of a learning run of §5 on the kneed biped with torso (default
-5000 iterations of the 2-step law, two trials each) and the time per trial of the plant, vs a
+5000 iterations of the 2-step law with the paper's weights and steepest descent, two trials per
+iteration plus line-search retries; the printed PD gains fall at once, so the default gains are
+used) and the time per trial of the plant, vs a
 straightforward per-sample Python loop of the same plant (paper coordinates converted at every
 RK4 stage, as one would first write it). Target (issue 6): 5000 iterations <= 120 s on 2 cores.
 Run: python benchmarks/bench_ilc.py [--iterations N] [--law 2step|3step] [--json]"""
@@ -54,7 +56,8 @@ def main() -> int:
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     args = ap.parse_args()
     biped = Biped.from_urdf("kneed_torso")
-    settings = ILCSettings.default(biped, law=args.law)
+    paper = ILCSettings.paper()
+    settings = ILCSettings.default(biped, law=args.law, weights=paper.weights, optimizer="steepest", smooth=0.0, excite=0.0)
     learner = ILCLearner(biped, settings)
     u = np.zeros((settings.samples + 1, biped.nq))
     reps = 20

@@ -36,6 +36,7 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+import scipy.linalg
 
 from pinbiped import Biped, PinbipedError
 
@@ -45,6 +46,7 @@ from .rls import RLS
 
 LAWS = ("2step", "3step")
 REVERSE_INPUTS = ("derived", "printed")
+OPTIMIZERS = ("steepest", "lbfgs")
 
 PAPER_X0 = (0.0, -0.12, 0.12, -0.12, -0.12, 0.0, 2.5, 0.1, 4.5, -2.5)  # Eq. 39
 
@@ -60,7 +62,11 @@ class ILCSettings:
     probe: bound on |ε R(∂_yΓ̂)| [N m] (None: no bound). law: '2step' | '3step'.
     reverse_input: 'derived' | 'printed' (see the module note). step_control: adapt K (else fixed
     K, the paper's). grow, K_max, K_min: step adaptation. patience: with a fixed K, this many
-    consecutive cost increases end the run ('diverged').
+    consecutive cost increases end the run ('diverged'). optimizer: 'steepest' (Eq. 7 with K_(i) =
+    K I) or 'lbfgs' (K_(i) from limited-memory BFGS, ``memory`` pairs). smooth: length ℓ [s] of the
+    (I - ℓ² d²/dt²)⁻¹ preconditioner (0: none). excite: amplitude [N m] of one extra trial per
+    iteration with a random ramp added to ū, whose data feeds the RLS only (persistent excitation:
+    successive iterates alone span too few directions to identify ∂g_Π).
     """
 
     kp: tuple[float, ...]
@@ -81,11 +87,16 @@ class ILCSettings:
     K_max: float = 1e4
     K_min: float = 1e-6
     patience: int = 20
-    dither: float = 0.0
+    optimizer: str = "steepest"
+    excite: float = 0.0
+    smooth: float = 0.0
+    memory: int = 10
 
     def __post_init__(self):
         if self.law not in LAWS:
             raise PinbipedError(f"law must be one of {list(LAWS)}, got '{self.law}'")
+        if self.optimizer not in OPTIMIZERS:
+            raise PinbipedError(f"optimizer must be one of {list(OPTIMIZERS)}, got '{self.optimizer}'")
         if self.reverse_input not in REVERSE_INPUTS:
             raise PinbipedError(f"reverse_input must be one of {list(REVERSE_INPUTS)}, got '{self.reverse_input}'")
         for name in ("t1", "K", "eps", "grow", "K_max", "K_min"):
@@ -111,10 +122,12 @@ class ILCSettings:
 
     @classmethod
     def default(cls, biped: Biped, **overrides) -> ILCSettings:
-        """The robust default for ``biped``: the paper's weights, filters and RLS; PD gains above the
-        upright robot's gravity stiffness (Remark 1; the printed gains are below it, so the PD loop
-        alone lets the robot fall); enough RK4 samples for the stiffest closed-loop mode; the
-        3-step law with step control and a bounded probe."""
+        """The robust default for ``biped``: the paper's filters, input weight and RLS; PD gains above
+        the upright robot's gravity stiffness (Remark 1; the printed gains are below it, so the PD
+        loop alone lets the robot fall); enough RK4 samples for the stiffest closed-loop mode; the
+        3-step law with a bounded probe; K_(i) from L-BFGS with a smoothing preconditioner and a
+        line search; Λ_y = 3000 (with the printed 30 the optimum's post-impact rates stay 3.5 rad/s
+        from Eq. 39's even with the true ẏd⁻)."""
         n = biped.nq
         stiff = gravity_stiffness(biped)
         kp = 10.0 + 1.5 * np.maximum(0.0, -stiff)
@@ -126,8 +139,11 @@ class ILCSettings:
             kd=tuple(float(k) for k in kd),
             t1=t1,
             samples=stable_samples(biped, kp, kd, t1, np.asarray(x0)[:n]),
-            weights=CostWeights(lam_y=(30.0,) * n, lam_u=(1e-6,) * n, lam_h=10.0, h_d=0.05, dt_end=0.08, dt_mid=0.3),
+            weights=CostWeights(lam_y=(3e3,) * n, lam_u=(1e-6,) * n, lam_h=10.0, h_d=0.05, dt_end=0.08, dt_mid=0.3),
             x0=tuple(float(v) for v in x0),
+            optimizer="lbfgs",
+            smooth=0.03,
+            excite=1.0,
         )
         return replace(base, **overrides)
 
@@ -200,7 +216,10 @@ class ILCLearner:
         self.dy_minus_true = self.plant.true_pre_impact_velocity(self.y_minus, self.dy0)  # reporting only
         self.jacobian_true = self.plant.true_inverse_jacobian(self.y0, self.dy0)  # reporting only
         self.rls = RLS(n, 2 * n + 1, s.rho, s.alpha)
+        self._pairs = ([], []) if s.optimizer == "lbfgs" else None  # L-BFGS (s, y) pairs
+        self._prev = None  # (ū, ∇Γ) of the last iteration, for the next pair
         self._rng = np.random.default_rng(0)
+        self.step = s.K
         self.ubar = np.zeros((s.samples + 1, n))
         self.K = s.K
         self.iteration = 0
@@ -246,7 +265,7 @@ class ILCLearner:
         self.cost_history.append(terms["total"])
         self.term_history.append(terms)
         self.est_history.append(float(np.linalg.norm(self.dy_minus_estimate - self.dy_minus_true)))
-        self.K_history.append(self.K)
+        self.K_history.append(self.step)
         if terms["total"] < self.best_cost:
             self.best_cost, self.best_ubar = terms["total"], e.ubar
 
@@ -278,6 +297,57 @@ class ILCLearner:
         probe = self._trial(psi0, w + eps * reverse(u_a))
         return reverse(probe.y - base.y) / eps
 
+    def _ip(self, a: np.ndarray, b: np.ndarray) -> float:
+        return float(np.sum(self.cost.quad[:, None] * a * b))
+
+    def _smooth(self, g: np.ndarray) -> np.ndarray:
+        """The preconditioner (I - ℓ² d²/dt²)⁻¹ (zero slope at t0, t1), ℓ = ``smooth`` [s]: a positive
+        definite K_(i) of Eq. 7 that keeps updates from growing kinks faster than ℓ (position-only
+        penalties cannot see a last-moment velocity kink). Identity for ℓ = 0."""
+        ell = self.s.smooth
+        if ell <= 0:
+            return g
+        S = g.shape[0]
+        c = (ell / (self.s.t1 / (S - 1))) ** 2
+        ab = np.zeros((3, S))
+        ab[0, 1:] = -c
+        ab[1, :] = 1.0 + 2.0 * c
+        ab[1, 0] = ab[1, -1] = 1.0 + c
+        ab[2, :-1] = -c
+        return scipy.linalg.solve_banded((1, 1), ab, g)
+
+    def _direction(self, u: np.ndarray, grad: np.ndarray) -> tuple[np.ndarray, float]:
+        """Search direction and first step: -grad with step K (Eq. 7), or with ``optimizer='lbfgs'``
+        -H grad, H the limited-memory BFGS inverse Hessian in the L2 inner product (a positive
+        definite K_(i) of Eq. 7 learned from the gradients of past iterations), step 1."""
+        if self._pairs is None:
+            return -self._smooth(grad), self.K
+        S, Y = self._pairs
+        if self._prev is not None:
+            s_k, y_k = u - self._prev[0], grad - self._prev[1]
+            if self._ip(s_k, y_k) > 1e-12 * math.sqrt(self._ip(s_k, s_k) * self._ip(y_k, y_k)):
+                S.append(s_k)
+                Y.append(y_k)
+                if len(S) > self.s.memory:
+                    S.pop(0)
+                    Y.pop(0)
+        self._prev = (u, grad)
+        if not S:
+            return -self._smooth(grad), self.K
+        q = grad.copy()
+        alphas = []
+        for s_i, y_i in zip(reversed(S), reversed(Y)):
+            a = self._ip(s_i, q) / self._ip(y_i, s_i)
+            alphas.append(a)
+            q -= a * y_i
+        Pq = self._smooth(q)
+        PY = self._smooth(Y[-1])
+        r = Pq * (self._ip(S[-1], Y[-1]) / self._ip(Y[-1], PY))
+        for (s_i, y_i), a in zip(zip(S, Y), reversed(alphas)):
+            b = self._ip(y_i, r) / self._ip(y_i, s_i)
+            r += (a - b) * s_i
+        return -r, 1.0
+
     def iterate(self) -> None:
         """One learning update (Eqs. 33-35 or 37-38) with step control."""
         s = self.s
@@ -292,39 +362,42 @@ class ILCLearner:
             if np.all(np.isfinite(grad)):
                 break
             eps *= 0.1
-        if s.dither > 0:  # persistent excitation of the impact-map estimate about the current gait
-            n = self.biped.nq
-            a, b = self._rng.uniform(-1.0, 1.0, (2, n)) * s.dither
-            ramp = (self.plant.t / s.t1)[:, None]
-            self._learn_impact(self._trial(self.x0, e.ubar + a + b * ramp))
         if not np.all(np.isfinite(grad)):
             self.status, self.reason = "nan", f"iteration {self.iteration + 1}: the probing trial blew up"
             return
+        d, step = self._direction(e.ubar, grad)
+        old = self._cost(e)
         while True:
-            cand = e.ubar - self.K * grad
+            cand = e.ubar + step * d
             trial = self._trial(self.x0, cand)
-            new, old = self._cost(trial), self._cost(e)  # both under the estimate the gradient used
+            new = self._cost(trial)  # both under the estimate the gradient used
             if not s.step_control:
                 break
             fell = trial.status == "fell" and e.status != "fell"
             if trial.status != "nan" and not fell and new < old:
                 break
-            self.K *= 0.5
-            if self.K < s.K_min:
-                self.status, self.reason = "stalled", f"iteration {self.iteration + 1}: no step down to K = {s.K_min:g} lowers the cost"
+            step *= 0.5
+            if step < s.K_min:
+                self.status, self.reason = "stalled", f"iteration {self.iteration + 1}: no step down to {s.K_min:g} lowers the cost"
                 return
+        if s.excite > 0:  # persistent excitation of the impact-map estimate about the new iterate
+            a, b = self._rng.uniform(-s.excite, s.excite, (2, self.biped.nq))
+            self._learn_impact(self._trial(self.x0, cand + a + b * (self.plant.t / s.t1)[:, None]))
+        self._learn_impact(trial)  # Eq. 30 with the new forward trial's data
+        if self._pairs is None or not self._pairs[0]:
+            self.K = step
         self.iteration += 1
         if trial.status == "nan" or (trial.status == "fell" and e.status != "fell"):
             self.status = trial.status
             what = "fell" if trial.status == "fell" else "blew up"
             self.reason = f"iteration {self.iteration}: the robot {what} in the trial; keeping the best iterate"
             return
-        self._learn_impact(trial)  # Eq. 30 with the new forward trial's data
         self.current = trial
         self._record()
-        if s.step_control:
+        self.step = step
+        if s.step_control and (self._pairs is None or not self._pairs[0]):
             self.K = min(self.K * s.grow, s.K_max)
-        else:
+        elif not s.step_control:
             self.rises = self.rises + 1 if new > old else 0
             if self.rises >= s.patience:
                 self.status, self.reason = "diverged", f"the cost rose {s.patience} iterations in a row (last {new:.4g})"
@@ -400,6 +473,11 @@ class ILCLearner:
             "terms": np.array(json.dumps(self.term_history)),
             "status": np.array(json.dumps([self.status, self.reason])),
             "first_ubar": self.first.ubar,
+            "lbfgs_s": np.array(self._pairs[0] if self._pairs else []).reshape(-1, *self.ubar.shape),
+            "lbfgs_y": np.array(self._pairs[1] if self._pairs else []).reshape(-1, *self.ubar.shape),
+            "lbfgs_prev": np.array(self._prev if self._prev is not None else []).reshape(-1, *self.ubar.shape),
+            "step": np.array(self.step),
+            "rng": np.array(json.dumps(self._rng.bit_generator.state)),
             **{f"rls_{k}": v for k, v in self.rls.state().items()},
         }
         with open(tmp, "wb") as fh:
@@ -428,6 +506,11 @@ class ILCLearner:
         self.first = self.plant.run(self.x0, z["first_ubar"])
         self.current = self.plant.run(self.x0, z["ubar"])
         self.best_ubar = z["best_ubar"]
+        self.step = float(z["step"])
+        self._rng.bit_generator.state = json.loads(str(z["rng"]))
+        if self._pairs is not None:
+            self._pairs = (list(z["lbfgs_s"]), list(z["lbfgs_y"]))
+            self._prev = tuple(z["lbfgs_prev"]) if len(z["lbfgs_prev"]) else None
         return self
 
 

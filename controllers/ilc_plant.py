@@ -19,9 +19,14 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+import scipy.linalg
 
 from pinbiped import Biped, PinbipedError
+from pinbiped.dynamics import symmetrize
 from pinbiped.impact import impact
+
+RK4_MARGIN = 2.0  # |λ| h kept below this (RK4's real-axis limit is 2.79)
+MAX_SUBSTEPS = 16
 
 
 @dataclass(frozen=True)
@@ -98,29 +103,63 @@ class PDPlant:
         if ubar.shape != (N + 1, n):
             raise PinbipedError(f"input must have shape {(N + 1, n)}, got {ubar.shape}")
         q, v = self.biped.from_view(self.contact, x0)
-        h = self.t1 / N
         tb = (ubar - self.kp * self.c) @ self.P  # Pᵀ(ū - K_P c), row per sample
-        tmid = 0.5 * (tb[:-1] + tb[1:])
+        sub = 1
+        while True:
+            Q, V = self._integrate(q, v, tb, sub)
+            if sub >= MAX_SUBSTEPS or (np.all(np.isfinite(V)) and self._stiffness(Q) * self.t1 / (N * sub) <= RK4_MARGIN):
+                break
+            sub *= 2
+        return self._record(Q, V, ubar)
+
+    def _integrate(self, q, v, tb, sub: int) -> tuple[np.ndarray, np.ndarray]:
+        """RK4 with ``sub`` steps per sample, ū linear in between; states at the samples."""
+        n, N = self.n, self.samples
+        h = self.t1 / (N * sub)
+        if sub == 1:
+            T0, T1 = tb[:-1], tb[1:]
+        else:  # the input on the fine grid
+            fine = np.arange(N * sub + 1) / sub
+            T = np.column_stack([np.interp(fine, np.arange(N + 1), tb[:, j]) for j in range(n)])
+            T0, T1 = T[:-1], T[1:]
+        TM = 0.5 * (T0 + T1)
         Q = np.empty((N + 1, n))
         V = np.empty((N + 1, n))
         Q[0], V[0] = q, v
         m, d, Kq, Kv, aba = self._model, self._data, self.Kq, self.Kv, pin.aba
         h2, h6 = 0.5 * h, h / 6.0
-        for k in range(N):
-            a1 = aba(m, d, q, v, tb[k] - Kq @ q - Kv @ v)
-            q2 = q + h2 * v
-            v2 = v + h2 * a1
-            a2 = aba(m, d, q2, v2, tmid[k] - Kq @ q2 - Kv @ v2)
-            q3 = q + h2 * v2
-            v3 = v + h2 * a2
-            a3 = aba(m, d, q3, v3, tmid[k] - Kq @ q3 - Kv @ v3)
-            q4 = q + h * v3
-            v4 = v + h * a3
-            a4 = aba(m, d, q4, v4, tb[k + 1] - Kq @ q4 - Kv @ v4)
-            q = q + h6 * (v + 2.0 * (v2 + v3) + v4)
-            v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
-            Q[k + 1], V[k + 1] = q, v
-        return self._record(Q, V, ubar)
+        with np.errstate(all="ignore"):
+            for i in range(N * sub):
+                a1 = aba(m, d, q, v, T0[i] - Kq @ q - Kv @ v)
+                q2 = q + h2 * v
+                v2 = v + h2 * a1
+                a2 = aba(m, d, q2, v2, TM[i] - Kq @ q2 - Kv @ v2)
+                q3 = q + h2 * v2
+                v3 = v + h2 * a2
+                a3 = aba(m, d, q3, v3, TM[i] - Kq @ q3 - Kv @ v3)
+                q4 = q + h * v3
+                v4 = v + h * a3
+                a4 = aba(m, d, q4, v4, T1[i] - Kq @ q4 - Kv @ v4)
+                q = q + h6 * (v + 2.0 * (v2 + v3) + v4)
+                v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+                if (i + 1) % sub == 0:
+                    k = (i + 1) // sub
+                    Q[k], V[k] = q, v
+                    if not np.abs(v).max() < 1e6:  # blown up (or NaN)
+                        Q[k:], V[k:] = np.nan, np.nan
+                        break
+        return Q, V
+
+    def _stiffness(self, Q: np.ndarray) -> float:
+        """Bound on the largest |eigenvalue| [1/s] of the linearised PD loop along a trial (20
+        samples): for (λ² M + λ K_D + K_P) x = 0, |λ| <= μ_max(K_D, M) + sqrt(μ_max(K_P, M))."""
+        lam = 0.0
+        for q in Q[:: max(1, self.samples // 20)]:
+            M = symmetrize(pin.crba(self._model, self._data, q))
+            mu_d = scipy.linalg.eigh(self.Kv, M, eigvals_only=True)[-1]
+            mu_p = scipy.linalg.eigh(self.Kq, M, eigvals_only=True)[-1]
+            lam = max(lam, float(mu_d + np.sqrt(mu_p)))
+        return lam
 
     def _record(self, Q: np.ndarray, V: np.ndarray, ubar: np.ndarray) -> Experiment:
         n = self.n

@@ -2,7 +2,7 @@
 and state-transition estimation", §5 on pinbiped's kneed biped with torso: Figs. 4-6 regenerated
 and the evidence for each reading that differs from the print.
 
-    python examples/kneed_ilc.py [--iterations N] [--out DIR] [--json]
+    python examples/kneed_ilc.py [--iterations N] [--evidence N] [--out DIR] [--json]
 
 Writes cost.png (Fig. 4), estimation_error.png (Fig. 5), stick.png (Fig. 6), learned.html (the
 learned motion, four steps) and summary.json; prints paper | pinbiped | note.
@@ -16,8 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from controllers.ilc import ILCLearner, ILCSettings, gravity_stiffness
+from controllers.ilc import ILCLearner, ILCSettings, gait_metrics, gravity_stiffness
+from controllers.ilc_cost import CostWeights
 from pinbiped import Biped
+from pinbiped.impact import impact
 from pinbiped.report import paper_table
 from pinbiped.viz.plots import series, stick_diagrams
 from pinbiped.viz.scene import gait_scene, recording_visualizer, write_html
@@ -40,11 +42,31 @@ def adjoint_error(biped: Biped, settings: ILCSettings) -> float:
     return max(errs)
 
 
+class OracleLearner(ILCLearner):
+    """Evidence only: the learner given the model's true ẏd⁻ instead of its RLS estimate."""
+
+    @property
+    def dy_minus_estimate(self):
+        return self.dy_minus_true.copy()
+
+
+def eq39_touchdown(biped: Biped, x0: np.ndarray, plant) -> dict:
+    """The touchdown that Eq. 39 implies: pre-impact state (C⁻¹y_t0, g_Π(y_t0, ẏ_t0)) and its checks."""
+    n = biped.nq
+    ym = plant.pre_impact_angles(x0[:n])
+    dym = plant.true_pre_impact_velocity(ym, x0[n:])
+    q, v = biped.from_view(0, np.concatenate([ym, dym]))
+    res = impact(biped, 0, 1, q, v)
+    toe_rate = biped.contacts[0].points.velocities(q[:, None], v[:, None])[1][0, 0]
+    return {"dy_minus": dym, "toe_rate": float(toe_rate), "valid": res.valid, "reason": res.reason, "lost": res.energy_lost}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--iterations", type=int, default=1000, help="learning updates of the default run (paper: 5000)")
     ap.add_argument("--out", default="out/kneed_ilc", help="output directory")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")
+    ap.add_argument("--evidence", type=int, default=0, metavar="N", help="also run N iterations with the true ẏd⁻ at Λ_y = 30 and 3000")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -125,14 +147,26 @@ def main() -> int:
         ("toe at mid-step (Fig. 6)", f">= h_d = {m['h_d']} m", f"{m['min_toe_clearance_mid']:.3f} m", "min over mid ± Δt̄/2"),
         ("step length", "-", f"{m['step_length']:.3f} m", "Eq. 39 lands the swing toe under the hip"),
     ]
+    if args.evidence:
+        for ly in (30.0, 3e3):
+            w = CostWeights(lam_y=(ly,) * 5, lam_u=(1e-6,) * 5, lam_h=10.0, h_d=0.05, dt_end=0.08, dt_mid=0.3)
+            o = OracleLearner(biped, replace_settings(default, weights=w, excite=0.0))
+            ro = o.run(args.evidence)
+            mo = gait_metrics(o, ro.best)
+            per, rate = mo["terminal_periodicity_error"], mo["terminal_rate_error"]
+            rows.append((f"true ẏd⁻, Λ_y = {ly:g}, {ro.iterations} it.", "-", f"periodicity {per:.3g}", f"rates {rate:.3g} rad/s off"))
     paper_table(rows, out, args.json)
     return 0
 
 
 def replace_law(s: ILCSettings, law: str, reverse_input: str = "derived") -> ILCSettings:
+    return replace_settings(s, law=law, reverse_input=reverse_input)
+
+
+def replace_settings(s: ILCSettings, **changes) -> ILCSettings:
     from dataclasses import replace
 
-    return replace(s, law=law, reverse_input=reverse_input)
+    return replace(s, **changes)
 
 
 if __name__ == "__main__":

@@ -174,3 +174,41 @@ def test_cli_learn_ilc(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["cost_history"][:5] == doc["cost_history"]
     assert main(["learn", "ilc", "rimless_wheel", "--iterations", "2"]) == 2
     assert "needs a biped" in capsys.readouterr().err
+
+
+def test_plant_substeps_keep_rk4_stable(kneed):
+    """Gains too stiff for the sample grid: the plant subdivides its RK4 steps and agrees with a
+    run on a grid eight times finer."""
+    gains = ((84.0, 130.0, 150.0, 40.0, 40.0), (30.0, 40.0, 45.0, 12.0, 12.0))
+    coarse = PDPlant(kneed, *gains, 0.8, 80).run(X0, np.zeros((81, 5)))
+    fine = PDPlant(kneed, *gains, 0.8, 640).run(X0, np.zeros((641, 5)))
+    assert coarse.status != "nan"
+    assert np.abs(coarse.y - fine.y[::8]).max() < 1e-4
+
+
+def test_smoothing_preconditioner_is_positive_definite(kneed):
+    L = ILCLearner(kneed, ILCSettings.paper(smooth=0.03, **LARGE))
+    rng = np.random.default_rng(5)
+    g = rng.standard_normal((LARGE["samples"] + 1, 5))
+    Pg = L._smooth(g)
+    assert L._ip(g, Pg) > 0 and np.abs(Pg).max() < np.abs(g).max()
+    # (I - ℓ² D²) P g = g with the zero-slope ends
+    c = (0.03 / (0.8 / LARGE["samples"])) ** 2
+    back = Pg * (1 + 2 * c)
+    back[1:] -= c * Pg[:-1]
+    back[:-1] -= c * Pg[1:]
+    back[0] -= c * Pg[0]
+    back[-1] -= c * Pg[-1]
+    assert np.abs(back - g).max() < 1e-9
+
+
+def test_lbfgs_learner_resumes_bit_identically(kneed, tmp_path):
+    s = ILCSettings.default(kneed)
+    assert s.optimizer == "lbfgs"
+    a = ILCLearner(kneed, s).run(10)
+    c = a.cost_history
+    assert c[-1] < 0.05 * c[0]
+    ck = tmp_path / "l.npz"
+    ILCLearner(kneed, s).run(4, checkpoint=ck)
+    b = ILCLearner.resume(kneed, s, ck).run(10)
+    assert b.cost_history == a.cost_history and b.K_history == a.K_history
