@@ -40,13 +40,13 @@ import scipy.linalg
 
 from pinbiped import Biped, PinbipedError
 
-from .ilc_cost import Cost, CostWeights, reverse
+from .ilc_cost import Cost, CostWeights, penalty, reverse
 from .ilc_plant import Experiment, PDPlant
 from .rls import RLS
 
 LAWS = ("2step", "3step")
 REVERSE_INPUTS = ("derived", "printed")
-OPTIMIZERS = ("steepest", "lbfgs")
+OPTIMIZERS = ("steepest", "lbfgs", "lm")
 
 PAPER_X0 = (0.0, -0.12, 0.12, -0.12, -0.12, 0.0, 2.5, 0.1, 4.5, -2.5)  # Eq. 39
 
@@ -56,8 +56,8 @@ class ILCSettings:
     """Everything a learning run depends on (a checkpoint stores it and refuses another).
 
     kp, kd: PD gains per view angle [N m/rad], [N m s/rad] (Eq. 13). t1: step time [s] (t0 = 0).
-    samples: RK4 steps on [t0, t1]. x0: initial view state (θ [rad], θ̇ [rad/s]); None: the paper's
-    Eq. 39 for a 5-angle robot, the spec's [initial] x0 otherwise. weights: Eq. 21. rho, alpha:
+    samples: RK4 steps on [t0, t1]. x0: initial view state (θ [rad], θ̇ [rad/s]); None: the
+    spec's [initial] x0. weights: Eq. 21. rho, alpha:
     RLS forgetting and regularisation. K: initial step [N² m² s/...] (a scalar times I). eps: ε.
     probe: bound on |ε R(∂_yΓ̂)| [N m] (None: no bound). law: '2step' | '3step'.
     reverse_input: 'derived' | 'printed' (see the module note). step_control: adapt K (else fixed
@@ -67,6 +67,15 @@ class ILCSettings:
     (I - ℓ² d²/dt²)⁻¹ preconditioner (0: none). excite: amplitude [N m] of one extra trial per
     iteration with a random ramp added to ū, whose data feeds the RLS only (persistent excitation:
     successive iterates alone span too few directions to identify ∂g_Π).
+
+    optimizer 'lm' (the default) changes the periodic term of Eq. 21 to the measured one,
+    ½ lam_x (|y⁺ - y_t0|² + rate_time² |ẏ⁺ - ẏ_t0|²) on the state after the touchdown of each trial
+    (lam_x [1/rad²], rate_time [s]), keeps the clearance and input integrals, and minimises that by
+    Levenberg-Marquardt over ū in a basis of ``basis`` + 1 hat functions per angle, with the
+    Jacobian from ``fd_step`` [N m] perturbed experiments (one batch per iteration). It stops
+    'converged' when three accepted steps in a row lower the cost by less than ``tol`` (relative),
+    or no damping finds a lower cost. No estimate enters that cost, so it decreases monotonically;
+    the RLS still learns g_Π from the trials (Fig. 5) but the learner does not need it.
     """
 
     kp: tuple[float, ...]
@@ -91,6 +100,11 @@ class ILCSettings:
     excite: float = 0.0
     smooth: float = 0.0
     memory: int = 10
+    basis: int = 8
+    lam_x: float = 100.0
+    rate_time: float = 0.1
+    fd_step: float = 1e-5
+    tol: float = 1e-4
 
     def __post_init__(self):
         if self.law not in LAWS:
@@ -99,7 +113,9 @@ class ILCSettings:
             raise PinbipedError(f"optimizer must be one of {list(OPTIMIZERS)}, got '{self.optimizer}'")
         if self.reverse_input not in REVERSE_INPUTS:
             raise PinbipedError(f"reverse_input must be one of {list(REVERSE_INPUTS)}, got '{self.reverse_input}'")
-        for name in ("t1", "K", "eps", "grow", "K_max", "K_min"):
+        if self.basis < 1:
+            raise PinbipedError(f"basis must be a positive number of intervals, got {self.basis}")
+        for name in ("t1", "K", "eps", "grow", "K_max", "K_min", "lam_x", "rate_time", "fd_step", "tol"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise PinbipedError(f"{name} must be a positive number, got {v}")
@@ -122,26 +138,38 @@ class ILCSettings:
 
     @classmethod
     def default(cls, biped: Biped, **overrides) -> ILCSettings:
-        """The robust default for ``biped``: the paper's filters, input weight and RLS; PD gains above
-        the upright robot's gravity stiffness (Remark 1; the printed gains are below it, so the PD
-        loop alone lets the robot fall); enough RK4 samples for the stiffest closed-loop mode; the
-        3-step law with a bounded probe; K_(i) from L-BFGS with a smoothing preconditioner and a
-        line search; Λ_y = 3000 (with the printed 30 the optimum's post-impact rates stay 3.5 rad/s
-        from Eq. 39's even with the true ẏd⁻)."""
+        """The robust default for ``biped``: the paper's filters, input weight, h_d and RLS; PD gains
+        above the upright robot's gravity stiffness (Remark 1; the printed gains are below it, so
+        the PD loop alone lets the robot fall); enough RK4 samples for the stiffest closed-loop
+        mode. Per angle, with m its effective inertia at x0 (1/(M⁻¹)_ii): K_P = 1.5 × the gravity
+        stiffness + min(10, 900 m) (at most 30 rad/s beyond gravity), K_D = max(3, K_P/10) capped
+        at damping ratio 2 (4 sqrt(K_P m)): 10 N m/rad and 3 N m s/rad on Bolt's 0.25 g m² shank
+        would need 6800 samples. x0: Eq. 39 on the paper's robot (the bundled
+        kneed biped), the spec's [initial] x0 otherwise; the measured periodic term with Levenberg-Marquardt (``optimizer='lm'``): with Eq.
+        32's estimated reference neither the 2- nor the 3-step law got closer than 0.2 to a periodic
+        gait (the estimate of ẏ_d⁻ drifts, so the cost is not even monotone). λ_h = 1e6: the cubic
+        F is flat near h_d (F² ~ (h - h_d)⁴), and the printed 10 leaves the toe at 0.013 m at mid-step.
+        A robot whose spec says its swing foot passes through the ground (guard.behind = 'ignore':
+        no knees, the compass) cannot clear it at mid-step: λ_h = 0 there. For the adjoint
+        optimizers ('steepest', 'lbfgs') the 3-step law, Λ_y = 3000, smoothing 0.03 s and excitation
+        1 N m are set (with Λ_y = 30 the optimum's post-impact rates stay 3.5 rad/s from Eq. 39's
+        even with the true ẏ_d⁻)."""
         n = biped.nq
         stiff = gravity_stiffness(biped)
-        kp = 10.0 + 1.5 * np.maximum(0.0, -stiff)
-        kd = np.maximum(3.0, 0.1 * kp)
+        x0 = overrides.get("x0", PAPER_X0 if biped.name == "kneed_torso" else biped.default_state()[1])
+        m = effective_inertia(biped, np.asarray(x0)[:n])
+        kp = 1.5 * np.maximum(0.0, -stiff) + np.minimum(10.0, 900.0 * m)
+        kd = np.minimum(np.maximum(3.0, 0.1 * kp), 4.0 * np.sqrt(kp * m))
         t1 = overrides.get("t1", 0.8)
-        x0 = overrides.get("x0", PAPER_X0 if n == 5 else biped.default_state()[1])
+        lam_h = 0.0 if biped.spec.guard.behind == "ignore" else 1e6
         base = cls(
             kp=tuple(float(k) for k in kp),
             kd=tuple(float(k) for k in kd),
             t1=t1,
             samples=stable_samples(biped, kp, kd, t1, np.asarray(x0)[:n]),
-            weights=CostWeights(lam_y=(3e3,) * n, lam_u=(1e-6,) * n, lam_h=10.0, h_d=0.05, dt_end=0.08, dt_mid=0.3),
+            weights=CostWeights(lam_y=(3e3,) * n, lam_u=(1e-6,) * n, lam_h=lam_h, h_d=0.05, dt_end=0.08, dt_mid=0.3),
             x0=tuple(float(v) for v in x0),
-            optimizer="lbfgs",
+            optimizer="lm",
             smooth=0.03,
             excite=1.0,
         )
@@ -233,6 +261,16 @@ class ILCLearner:
         self.current: Experiment | None = None
         self.first: Experiment | None = None
         self.best_cost, self.best_ubar = math.inf, self.ubar
+        if s.optimizer == "lm":
+            nodes = np.linspace(0.0, s.t1, s.basis + 1)
+            eye = np.eye(s.basis + 1)
+            self._H = np.column_stack([np.interp(self.plant.t, nodes, eye[j]) for j in range(s.basis + 1)])
+            self._p = np.zeros((s.basis + 1) * n)  # ū = H p (hat-function coefficients [N m])
+            self._mu, self._slow = 1e-2, 0
+            self._win = self.cost.nu2 > 0
+            self._sq_clear = np.sqrt(s.weights.lam_h * self.cost.nu2[self._win] * self.cost.quad[self._win])
+            self._sq_u = np.sqrt(self.cost.quad[:, None] * self.cost.lam_u)
+            self._D = math.sqrt(s.lam_x) * np.concatenate([np.ones(n), np.full(n, s.rate_time)])
 
     # ------------------------------------------------------------------ pieces
     def _trial(self, x0, ubar) -> Experiment:
@@ -254,14 +292,28 @@ class ILCLearner:
         """The estimated reference ỹ_d(t) (Eq. 32)."""
         return self.cost.reference(self.dy_minus_estimate, self.y_minus)
 
-    def _cost(self, e: Experiment) -> float:
+    def _residual(self, e: Experiment) -> np.ndarray:
+        """The 'lm' cost as ½|r|²: measured periodicity, clearance (Eq. 18), input (Eq. 21)."""
+        r_t = self._D * (np.concatenate([e.y_post, e.dy_post]) - self.x0)
+        r_c = self._sq_clear * penalty(e.toe[self._win], self.s.weights.h_d)
+        return np.concatenate([r_t, r_c, (self._sq_u * e.ubar).ravel()])
+
+    def _terms(self, e: Experiment, ref: np.ndarray | None = None) -> dict:
+        if self.s.optimizer != "lm":
+            return self.cost.terms(e.ubar, e.y, self.reference() if ref is None else ref)
+        r = self._residual(e)
+        k = 2 * self.biped.nq + int(self._win.sum())
+        per, clr, inp = (0.5 * float(np.sum(part**2)) for part in (r[: 2 * self.biped.nq], r[2 * self.biped.nq : k], r[k:]))
+        return {"periodic": per, "clearance": clr, "input": inp, "total": per + clr + inp}
+
+    def _cost(self, e: Experiment, ref: np.ndarray | None = None) -> float:
         if e.status == "nan":
             return math.inf
-        return self.cost.value(e.ubar, e.y, self.reference())
+        return self._terms(e, ref)["total"]
 
     def _record(self) -> None:
         e = self.current
-        terms = self.cost.terms(e.ubar, e.y, self.reference())
+        terms = self._terms(e)
         self.cost_history.append(terms["total"])
         self.term_history.append(terms)
         self.est_history.append(float(np.linalg.norm(self.dy_minus_estimate - self.dy_minus_true)))
@@ -348,11 +400,61 @@ class ILCLearner:
             r += (a - b) * s_i
         return -r, 1.0
 
+    def _excite(self, u: np.ndarray) -> None:
+        """Persistent excitation of the impact-map estimate about the new iterate."""
+        a, b = self._rng.uniform(-self.s.excite, self.s.excite, (2, self.biped.nq))
+        self._learn_impact(self._trial(self.x0, u + a + b * (self.plant.t / self.s.t1)[:, None]))
+
+    def _iterate_lm(self) -> None:
+        """One Levenberg-Marquardt update of the hat-function coefficients, Jacobian by experiments."""
+        s, e, n = self.s, self.current, self.biped.nq
+        B = self._p.size
+        r = self._residual(e)
+        dU = np.zeros((B + 1, s.samples + 1, n))
+        for j in range(B):
+            dU[j + 1, :, j % n] = s.fd_step * self._H[:, j // n]
+        trials = self.plant.run_batch(self.x0, e.ubar + dU)
+        self.trials += B + 1
+        if any(t.status == "nan" for t in trials):
+            self.status, self.reason = "nan", f"iteration {self.iteration + 1}: a perturbed trial blew up"
+            return
+        r0 = self._residual(trials[0])
+        J = np.column_stack([(self._residual(t) - r0) / s.fd_step for t in trials[1:]])
+        A, g = J.T @ J, J.T @ r
+        old = 0.5 * float(r @ r)
+        while True:
+            dp = -np.linalg.solve(A + self._mu * np.diag(np.diag(A) + 1e-12), g)
+            p = self._p + dp
+            trial = self._trial(self.x0, self._H @ p.reshape(s.basis + 1, n))
+            new = self._cost(trial)
+            if trial.status != "nan" and not (trial.status == "fell" and e.status != "fell") and new < old:
+                self._mu = max(self._mu / 3.0, 1e-12)
+                break
+            self._mu *= 4.0
+            if self._mu > 1e10:
+                self.status, self.reason = "converged", f"iteration {self.iteration + 1}: no damped step lowers the cost {old:.6g}"
+                return
+        self._p = p
+        if s.excite > 0:
+            self._excite(trial.ubar)
+        self._learn_impact(trial)
+        self.iteration += 1
+        self.current = trial
+        self.step = self._mu
+        self._record()
+        self._slow = self._slow + 1 if old - new < s.tol * old else 0
+        if self._slow >= 3:
+            self.status, self.reason = "converged", f"iteration {self.iteration}: 3 steps in a row lowered the cost by less than {s.tol:g}"
+
     def iterate(self) -> None:
-        """One learning update (Eqs. 33-35 or 37-38) with step control."""
+        """One learning update (Eqs. 33-35 or 37-38) with step control, or one LM update."""
         s = self.s
+        if s.optimizer == "lm":
+            self._iterate_lm()
+            return
         e = self.current
-        g_y = self.cost.grad_y(e.y, self.reference())
+        ref = self.reference()
+        g_y = self.cost.grad_y(e.y, ref)
         eps = s.eps
         peak = float(np.abs(g_y).max())
         if s.probe is not None and peak * eps > s.probe:
@@ -366,11 +468,11 @@ class ILCLearner:
             self.status, self.reason = "nan", f"iteration {self.iteration + 1}: the probing trial blew up"
             return
         d, step = self._direction(e.ubar, grad)
-        old = self._cost(e)
+        old = self._cost(e, ref)
         while True:
             cand = e.ubar + step * d
             trial = self._trial(self.x0, cand)
-            new = self._cost(trial)  # both under the estimate the gradient used
+            new = self._cost(trial, ref)  # both under the reference the gradient used
             if not s.step_control:
                 break
             fell = trial.status == "fell" and e.status != "fell"
@@ -380,9 +482,8 @@ class ILCLearner:
             if step < s.K_min:
                 self.status, self.reason = "stalled", f"iteration {self.iteration + 1}: no step down to {s.K_min:g} lowers the cost"
                 return
-        if s.excite > 0:  # persistent excitation of the impact-map estimate about the new iterate
-            a, b = self._rng.uniform(-s.excite, s.excite, (2, self.biped.nq))
-            self._learn_impact(self._trial(self.x0, cand + a + b * (self.plant.t / s.t1)[:, None]))
+        if s.excite > 0:
+            self._excite(cand)
         self._learn_impact(trial)  # Eq. 30 with the new forward trial's data
         if self._pairs is None or not self._pairs[0]:
             self.K = step
@@ -478,6 +579,7 @@ class ILCLearner:
             "lbfgs_prev": np.array(self._prev if self._prev is not None else []).reshape(-1, *self.ubar.shape),
             "step": np.array(self.step),
             "rng": np.array(json.dumps(self._rng.bit_generator.state)),
+            "lm": np.concatenate([[self._mu, self._slow], self._p]) if self.s.optimizer == "lm" else np.zeros(0),
             **{f"rls_{k}": v for k, v in self.rls.state().items()},
         }
         with open(tmp, "wb") as fh:
@@ -511,6 +613,8 @@ class ILCLearner:
         if self._pairs is not None:
             self._pairs = (list(z["lbfgs_s"]), list(z["lbfgs_y"]))
             self._prev = tuple(z["lbfgs_prev"]) if len(z["lbfgs_prev"]) else None
+        if settings.optimizer == "lm":
+            self._mu, self._slow, self._p = float(z["lm"][0]), int(z["lm"][1]), z["lm"][2:].copy()
         return self
 
 
@@ -523,6 +627,18 @@ def gravity_stiffness(biped: Biped, contact: int = 0) -> np.ndarray:
     dg = pin.computeGeneralizedGravityDerivatives(cm.model, cm.data, q)
     Pinv = np.linalg.inv(cm.view_P)
     return np.diag(Pinv.T @ dg @ Pinv).copy()
+
+
+def effective_inertia(biped: Biped, y, contact: int = 0) -> np.ndarray:
+    """1/(M⁻¹)_ii in the view angles at the angles ``y`` [kg m²]: each angle's inertia with the
+    others free."""
+    from pinbiped.dynamics import mass_matrix
+
+    cm = biped.contacts[contact]
+    n = biped.nq
+    q, _ = biped.from_view(contact, np.concatenate([np.asarray(y, dtype=float), np.zeros(n)]))
+    Pinv = np.linalg.inv(cm.view_P)
+    return 1.0 / np.diag(np.linalg.inv(Pinv.T @ mass_matrix(cm, q) @ Pinv))
 
 
 def stable_samples(biped: Biped, kp, kd, t1: float, y, contact: int = 0) -> int:

@@ -112,42 +112,73 @@ class PDPlant:
             sub *= 2
         return self._record(Q, V, ubar)
 
-    def _integrate(self, q, v, tb, sub: int) -> tuple[np.ndarray, np.ndarray]:
-        """RK4 with ``sub`` steps per sample, ū linear in between; states at the samples."""
+    def run_batch(self, x0, ubars) -> list[Experiment]:
+        """Trials from one view state ``x0`` with the inputs ``ubars`` (B, N+1, n), integrated
+        together (one ``pinocchio.abaInParallel`` call per RK4 stage); substeps as ``run`` chooses
+        them for the first input."""
         n, N = self.n, self.samples
+        ubars = np.asarray(ubars, dtype=float)
+        if ubars.ndim != 3 or ubars.shape[1:] != (N + 1, n):
+            raise PinbipedError(f"inputs must have shape (B, {N + 1}, {n}), got {ubars.shape}")
+        q, v = self.biped.from_view(self.contact, np.asarray(x0, dtype=float))
+        tb = np.einsum("bkj,ji->kib", ubars - self.kp * self.c, self.P)  # (N+1, nq, B)
+        qb, vb = np.repeat(q[:, None], len(ubars), 1), np.repeat(v[:, None], len(ubars), 1)
+        sub = 1
+        while True:
+            Q, V = self._integrate(qb, vb, tb, sub)
+            if sub >= MAX_SUBSTEPS or (np.all(np.isfinite(V[..., 0])) and self._stiffness(Q[..., 0]) * self.t1 / (N * sub) <= RK4_MARGIN):
+                break
+            sub *= 2
+        return [self._record(Q[..., b], V[..., b], ubars[b]) for b in range(len(ubars))]
+
+    def _integrate(self, q, v, tb, sub: int) -> tuple[np.ndarray, np.ndarray]:
+        """RK4 with ``sub`` steps per sample, ū linear in between; states at the samples. ``q``, ``v``
+        (nq,) for one trial or (nq, B) for a batch (then ``tb`` is (N+1, nq, B))."""
+        N = self.samples
         h = self.t1 / (N * sub)
         if sub == 1:
             T0, T1 = tb[:-1], tb[1:]
         else:  # the input on the fine grid
             fine = np.arange(N * sub + 1) / sub
-            T = np.column_stack([np.interp(fine, np.arange(N + 1), tb[:, j]) for j in range(n)])
+            T = np.stack([np.interp(fine, np.arange(N + 1), col) for col in tb.reshape(N + 1, -1).T], axis=1).reshape((-1,) + tb.shape[1:])
             T0, T1 = T[:-1], T[1:]
         TM = 0.5 * (T0 + T1)
-        Q = np.empty((N + 1, n))
-        V = np.empty((N + 1, n))
+        Q = np.empty((N + 1,) + q.shape)
+        V = np.empty((N + 1,) + q.shape)
         Q[0], V[0] = q, v
-        m, d, Kq, Kv, aba = self._model, self._data, self.Kq, self.Kv, pin.aba
+        m, d, Kq, Kv = self._model, self._data, self.Kq, self.Kv
+        if q.ndim == 1:
+            aba = lambda q, v, tau: pin.aba(m, d, q, v, tau)  # noqa: E731
+        else:
+            pool = self.biped.pools[self.biped.contacts[self.contact].dyn_class]
+            aba = lambda q, v, tau: pin.abaInParallel(1, pool, q, v, tau).reshape(q.shape)  # noqa: E731
         h2, h6 = 0.5 * h, h / 6.0
         with np.errstate(all="ignore"):
             for i in range(N * sub):
-                a1 = aba(m, d, q, v, T0[i] - Kq @ q - Kv @ v)
+                a1 = aba(q, v, T0[i] - Kq @ q - Kv @ v)
                 q2 = q + h2 * v
                 v2 = v + h2 * a1
-                a2 = aba(m, d, q2, v2, TM[i] - Kq @ q2 - Kv @ v2)
+                a2 = aba(q2, v2, TM[i] - Kq @ q2 - Kv @ v2)
                 q3 = q + h2 * v2
                 v3 = v + h2 * a2
-                a3 = aba(m, d, q3, v3, TM[i] - Kq @ q3 - Kv @ v3)
+                a3 = aba(q3, v3, TM[i] - Kq @ q3 - Kv @ v3)
                 q4 = q + h * v3
                 v4 = v + h * a3
-                a4 = aba(m, d, q4, v4, T1[i] - Kq @ q4 - Kv @ v4)
+                a4 = aba(q4, v4, T1[i] - Kq @ q4 - Kv @ v4)
                 q = q + h6 * (v + 2.0 * (v2 + v3) + v4)
                 v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
                 if (i + 1) % sub == 0:
                     k = (i + 1) // sub
                     Q[k], V[k] = q, v
                     if not np.abs(v).max() < 1e6:  # blown up (or NaN)
-                        Q[k:], V[k:] = np.nan, np.nan
-                        break
+                        if q.ndim == 1:
+                            Q[k:], V[k:] = np.nan, np.nan
+                            break
+                        bad = ~(np.abs(v).max(axis=0) < 1e6)
+                        v[:, bad] = q[:, bad] = np.nan
+                        Q[k:, :, bad], V[k:, :, bad] = np.nan, np.nan
+                        if bad.all():
+                            break
         return Q, V
 
     def _stiffness(self, Q: np.ndarray) -> float:

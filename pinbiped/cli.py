@@ -422,7 +422,13 @@ def cmd_learn(args) -> int:
     from .robot import Biped
 
     biped = Biped.from_urdf(args.robot)
+    if args.ankle_torque and not biped.spec.ankle_actuated:
+        from dataclasses import replace
+
+        biped = Biped.from_urdf(args.robot, spec=replace(biped.spec, ankle_actuated=True))
     over = {"law": args.law}
+    if args.optimizer is not None:
+        over["optimizer"] = args.optimizer
     if args.t1 is not None:
         over["t1"] = args.t1
     settings = ILCSettings.paper(**over) if args.paper else ILCSettings.default(biped, **over)
@@ -444,8 +450,13 @@ def cmd_learn(args) -> int:
             str(series(it, {"cost": res.cost_history}, out / "cost.png", "iteration", "Γ", f"{biped.name}: cost (Fig. 4)", logy=True)),
             str(
                 series(
-                    it, {"error": res.estimation_error_history}, out / "estimation_error.png", "iteration", "|ỹd⁻ - ẏd⁻| [rad/s]",
-                    f"{biped.name}: impact-map estimate (Fig. 5)", logy=True,
+                    it,
+                    {"error": res.estimation_error_history},
+                    out / "estimation_error.png",
+                    "iteration",
+                    "|ỹd⁻ - ẏd⁻| [rad/s]",
+                    f"{biped.name}: impact-map estimate (Fig. 5)",
+                    logy=True,
                 )
             ),
             str(
@@ -472,7 +483,7 @@ def cmd_learn(args) -> int:
             f"toe at mid-step {m['min_toe_clearance_mid']:.3f} m (h_d {m['h_d']}), step {m['step_length']:.3f} m"
             + (f"; {res.reason}" if res.reason else "")
         )
-    return 0 if res.status == "done" else 1
+    return 0 if res.status in ("done", "converged") else 1
 
 
 def cmd_demo(args) -> int:
@@ -602,9 +613,16 @@ def build_parser() -> argparse.ArgumentParser:
     lsub = p.add_subparsers(dest="method", required=True, metavar="METHOD")
     p = lsub.add_parser("ilc", help="iterative learning control with variational symmetry and RLS impact estimation")
     p.add_argument("robot", help="bundled robot name or URDF path (needs every joint actuated)")
-    p.add_argument("--iterations", type=int, default=5000, help="learning updates (default 5000, the paper's)")
-    p.add_argument("--law", choices=["2step", "3step"], default="3step", help="iteration law (default 3step)")
+    p.add_argument("--iterations", type=int, default=5000, help="update budget (default 5000, the paper's; lm stops on convergence)")
+    p.add_argument(
+        "--optimizer",
+        choices=["lm", "lbfgs", "steepest"],
+        default=None,
+        help="lm: measured periodicity, Levenberg-Marquardt on trials (default); lbfgs, steepest: the adjoint laws (--paper: steepest)",
+    )
+    p.add_argument("--law", choices=["2step", "3step"], default="3step", help="adjoint iteration law for lbfgs/steepest (default 3step)")
     p.add_argument("--t1", type=float, default=None, help="step time [s] (default 0.8)")
+    p.add_argument("--ankle-torque", action="store_true", help="add a torque at a point foot (the papers' flat foot)")
     p.add_argument("--paper", action="store_true", help="the printed §5 settings (gains, fixed K, no probe bound)")
     p.add_argument("--checkpoint", metavar="FILE", help="save the learner here every --every iterations and at the end")
     p.add_argument("--every", type=int, default=100, help="checkpoint period [iterations]")

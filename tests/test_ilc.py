@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -203,8 +205,8 @@ def test_smoothing_preconditioner_is_positive_definite(kneed):
 
 
 def test_lbfgs_learner_resumes_bit_identically(kneed, tmp_path):
-    s = ILCSettings.default(kneed)
-    assert s.optimizer == "lbfgs"
+    d = ILCSettings.default(kneed)
+    s = ILCSettings.default(kneed, optimizer="lbfgs", weights=replace(d.weights, lam_h=10.0))
     a = ILCLearner(kneed, s).run(10)
     c = a.cost_history
     assert c[-1] < 0.05 * c[0]
@@ -212,3 +214,58 @@ def test_lbfgs_learner_resumes_bit_identically(kneed, tmp_path):
     ILCLearner(kneed, s).run(4, checkpoint=ck)
     b = ILCLearner.resume(kneed, s, ck).run(10)
     assert b.cost_history == a.cost_history and b.K_history == a.K_history
+
+
+def test_batched_trials_match_single_trials(kneed):
+    s = ILCSettings.default(kneed)
+    plant = PDPlant(kneed, s.kp, s.kd, s.t1, s.samples)
+    U = np.random.default_rng(3).normal(0.0, 3.0, (4, s.samples + 1, 5))
+    for single, batched in zip((plant.run(X0, u) for u in U), plant.run_batch(X0, U)):
+        assert np.abs(single.y - batched.y).max() < 1e-12
+        assert np.abs(single.dy_post - batched.dy_post).max() < 1e-10 and single.status == batched.status
+
+
+@pytest.fixture(scope="module")
+def learned(kneed):
+    return ILCLearner(kneed, ILCSettings.default(kneed)).run(300)
+
+
+def test_default_learner_ends_in_a_periodic_walking_gait(kneed, learned):
+    """The default (measured periodicity, Levenberg-Marquardt on experiments) from Eq. 39: a
+    strictly decreasing cost, and a gait whose state after the touchdown and relabelling is the
+    initial state, whose toe clears h_d at mid-step, and whose touchdown is a real one."""
+    r = learned
+    assert r.status == "converged", r.reason
+    c = r.cost_history
+    assert all(b < a for a, b in zip(c, c[1:])) and c[-1] < 1e-5 * c[0]
+    m = r.metrics
+    assert m["terminal_periodicity_error"] <= 1e-2
+    assert m["min_toe_clearance_mid"] >= 0.8 * m["h_d"]
+    assert not m["fell"] and m["trial_status"] == "ok" and m["min_toe_height_inner"] > 0
+    # independent of the learner's own bookkeeping: the robot's impact on the learned trial
+    e = r.best
+    q, v = kneed.from_view(0, np.concatenate([e.y[-1], e.dy[-1]]))
+    res = impact(kneed, 0, 1, q, v)
+    assert res.valid and np.abs(kneed.to_view(1, res.q_post, res.v_post) - X0).max() < 1e-2
+    # Fig. 5: the RLS estimate of ẏ_d⁻, never used by this learner, converges on its trials
+    est = r.estimation_error_history
+    assert est[-1] < 0.05 * est[0]
+
+
+def test_default_learner_resumes_bit_identically(kneed, tmp_path):
+    s = ILCSettings.default(kneed)
+    a = ILCLearner(kneed, s).run(6)
+    ck = tmp_path / "lm.npz"
+    ILCLearner(kneed, s).run(3, checkpoint=ck)
+    b = ILCLearner.resume(kneed, s, ck).run(6)
+    assert b.cost_history == a.cost_history and b.estimation_error_history == a.estimation_error_history
+    assert np.array_equal(b.best.ubar, a.best.ubar) and b.trials == a.trials
+
+
+def test_same_learner_learns_a_periodic_compass_gait():
+    compass = Biped.from_urdf("compass")
+    r = ILCLearner(compass, ILCSettings.default(compass)).run(300)
+    assert r.status == "converged", r.reason
+    c = r.cost_history
+    assert all(b < a for a, b in zip(c, c[1:]))
+    assert r.metrics["terminal_periodicity_error"] <= 1e-2 and not r.metrics["fell"] and r.metrics["step_length"] > 0.3
