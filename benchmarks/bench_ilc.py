@@ -3,7 +3,9 @@
 iteration plus line-search retries; the printed PD gains fall at once, so the default gains are
 used) and the time per trial of the plant, vs a
 straightforward per-sample Python loop of the same plant (paper coordinates converted at every
-RK4 stage, as one would first write it). Target (issue 6): 5000 iterations <= 120 s on 2 cores.
+RK4 stage, as one would first write it), and one trial vs a batch of trials in one
+``abaInParallel`` integration (what the default learner's Jacobian runs), and the default learner
+to convergence. Target (issue 6): 5000 iterations <= 120 s on 2 cores.
 Run: python benchmarks/bench_ilc.py [--iterations N] [--law 2step|3step] [--json]"""
 
 from __future__ import annotations
@@ -70,6 +72,11 @@ def main() -> int:
         x = naive_trial(biped, settings, u)
     t_naive = (time.perf_counter() - t0) / 3
     agree = float(np.abs(x[:, : biped.nq] - e.y).max())
+    U = np.random.default_rng(0).normal(0.0, 1.0, (46, settings.samples + 1, biped.nq))  # the LM batch: 45 + 1
+    t0 = time.perf_counter()
+    learner.plant.run_batch(learner.x0, U)
+    t_batch = (time.perf_counter() - t0) / len(U)
+    lm = ILCLearner(biped, ILCSettings.default(biped)).run(1000)
     res = learner.run(args.iterations)
     doc = {
         "iterations": res.iterations,
@@ -83,6 +90,9 @@ def main() -> int:
         "naive_trial_ms": 1e3 * t_naive,
         "speedup_vs_naive": t_naive / t_trial,
         "naive_agreement_rad": agree,
+        "batched_trial_ms": 1e3 * t_batch,
+        "speedup_batched": t_trial / t_batch,
+        "default_lm": {"status": lm.status, "iterations": lm.iterations, "trials": lm.trials, "wall_s": lm.seconds},
         "target_s": 120.0,
         "final_cost": res.cost_history[-1],
     }
@@ -94,7 +104,9 @@ def main() -> int:
             f"{res.iterations} iterations ({args.law}, {res.trials} trials of {settings.samples} RK4 steps): {res.seconds:.1f} s "
             f"(target 120 s), status {res.status}\n"
             f"one trial: {1e3 * t_trial:.2f} ms; per-sample Python loop {1e3 * t_naive:.2f} ms; ratio {t_naive / t_trial:.1f}x "
-            f"(same outputs to {agree:.1e} rad)"
+            f"(same outputs to {agree:.1e} rad); in a batch of {len(U)} with abaInParallel {1e3 * t_batch:.2f} ms per trial "
+            f"({t_trial / t_batch:.1f}x)\n"
+            f"default learner (LM): {lm.status} after {lm.iterations} iterations, {lm.trials} trials, {lm.seconds:.1f} s"
         )
     return 0
 

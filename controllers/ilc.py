@@ -75,7 +75,14 @@ class ILCSettings:
     Jacobian from ``fd_step`` [N m] perturbed experiments (one batch per iteration). It stops
     'converged' when three accepted steps in a row lower the cost by less than ``tol`` (relative),
     or no damping finds a lower cost. No estimate enters that cost, so it decreases monotonically;
-    the RLS still learns g_Π from the trials (Fig. 5) but the learner does not need it.
+    the RLS still learns g_Π from the trials (Fig. 5) but the learner does not need it. With
+    ``learn_rates`` the initial rates ẏ_t0 are learned with ū (x0's are the first guess) and the
+    toe is kept above the ground over the whole step (λ_h ∫ min(0, h)² dt) and made to come down at
+    ``touchdown_rate`` [m/s] or faster at t1 (weighted as a rate of the periodic term, per m/s as
+    per rad/s: ½ lam_x rate_time² max(0, ḣ(t1) + touchdown_rate)²), and the old stance made to lift
+    off at ``liftoff_rate`` [m/s] or faster just after it (weighted alike): with Eq. 39's
+    rates held the only periodic gaits touch down with the swing toe rising at 0.25 m/s, out of the
+    ground.
     """
 
     kp: tuple[float, ...]
@@ -105,6 +112,9 @@ class ILCSettings:
     rate_time: float = 0.1
     fd_step: float = 1e-5
     tol: float = 1e-4
+    learn_rates: bool = True
+    touchdown_rate: float = 0.05
+    liftoff_rate: float = 0.01
 
     def __post_init__(self):
         if self.law not in LAWS:
@@ -238,11 +248,10 @@ class ILCLearner:
             _, x0 = biped.default_state()
         if x0.shape != (2 * n,) or not np.all(np.isfinite(x0)):
             raise PinbipedError(f"x0 needs {2 * n} finite numbers (view angles, then rates), got {np.asarray(s.x0).tolist()}")
-        self.x0 = x0
-        self.y0, self.dy0 = x0[:n], x0[n:]
+        self.x_ref = x0.copy()  # the RLS regressors are taken about the first initial state
+        self.y0 = x0[:n]
         self.y_minus = self.plant.pre_impact_angles(self.y0)  # y_d(t1) = C⁻¹ y_t0 (kinematics only)
-        self.dy_minus_true = self.plant.true_pre_impact_velocity(self.y_minus, self.dy0)  # reporting only
-        self.jacobian_true = self.plant.true_inverse_jacobian(self.y0, self.dy0)  # reporting only
+        self._set_x0(x0)
         self.rls = RLS(n, 2 * n + 1, s.rho, s.alpha)
         self._pairs = ([], []) if s.optimizer == "lbfgs" else None  # L-BFGS (s, y) pairs
         self._prev = None  # (ū, ∇Γ) of the last iteration, for the next pair
@@ -265,14 +274,23 @@ class ILCLearner:
             nodes = np.linspace(0.0, s.t1, s.basis + 1)
             eye = np.eye(s.basis + 1)
             self._H = np.column_stack([np.interp(self.plant.t, nodes, eye[j]) for j in range(s.basis + 1)])
-            self._p = np.zeros((s.basis + 1) * n)  # ū = H p (hat-function coefficients [N m])
+            # ū = H p[:B] (hat-function coefficients [N m]), then the learned initial rates [rad/s]
+            self._p = np.concatenate([np.zeros((s.basis + 1) * n), self.dy0 if s.learn_rates else []])
             self._mu, self._slow = 1e-2, 0
             self._win = self.cost.nu2 > 0
             self._sq_clear = np.sqrt(s.weights.lam_h * self.cost.nu2[self._win] * self.cost.quad[self._win])
+            ground = np.append(np.sqrt(s.weights.lam_h * self.cost.quad), [math.sqrt(s.lam_x) * s.rate_time] * 2)
+            self._sq_ground = ground if s.learn_rates else np.zeros(0)
             self._sq_u = np.sqrt(self.cost.quad[:, None] * self.cost.lam_u)
             self._D = math.sqrt(s.lam_x) * np.concatenate([np.ones(n), np.full(n, s.rate_time)])
 
     # ------------------------------------------------------------------ pieces
+    def _set_x0(self, x0: np.ndarray) -> None:
+        n = self.biped.nq
+        self.x0 = np.asarray(x0, dtype=float).copy()
+        self.dy0 = self.x0[n:]
+        self.dy_minus_true = self.plant.true_pre_impact_velocity(self.y_minus, self.dy0)  # reporting only
+
     def _trial(self, x0, ubar) -> Experiment:
         self.trials += 1
         return self.plant.run(x0, ubar)
@@ -280,29 +298,36 @@ class ILCLearner:
     def _learn_impact(self, e: Experiment) -> None:
         if e.status == "nan":
             return
-        X = np.concatenate([e.y_post - self.y0, e.dy_post - self.dy0, [1.0]])
+        X = np.concatenate([np.concatenate([e.y_post, e.dy_post]) - self.x_ref, [1.0]])
         self.rls.update(X, e.dy[-1])
 
     @property
     def dy_minus_estimate(self) -> np.ndarray:
-        """ỹ_d⁻ (Eq. 31): the last column of Φ."""
-        return self.rls.Phi[:, -1].copy()
+        """ỹ_d⁻ (Eq. 31): Φ at the initial state (the last column of Φ unless rates are learned)."""
+        return self.rls.Phi @ np.concatenate([self.x0 - self.x_ref, [1.0]])
 
     def reference(self) -> np.ndarray:
         """The estimated reference ỹ_d(t) (Eq. 32)."""
         return self.cost.reference(self.dy_minus_estimate, self.y_minus)
 
-    def _residual(self, e: Experiment) -> np.ndarray:
-        """The 'lm' cost as ½|r|²: measured periodicity, clearance (Eq. 18), input (Eq. 21)."""
-        r_t = self._D * (np.concatenate([e.y_post, e.dy_post]) - self.x0)
+    def _residual(self, e: Experiment, x0: np.ndarray | None = None) -> np.ndarray:
+        """The 'lm' cost as ½|r|²: measured periodicity (about ``x0``, default the current initial
+        state), clearance (Eq. 18), toe above the ground (with learned rates), input (Eq. 21)."""
+        r_t = self._D * (np.concatenate([e.y_post, e.dy_post]) - (self.x0 if x0 is None else x0))
         r_c = self._sq_clear * penalty(e.toe[self._win], self.s.weights.h_d)
-        return np.concatenate([r_t, r_c, (self._sq_u * e.ubar).ravel()])
+        if self.s.learn_rates:
+            descent = max(0.0, float(self.plant.toe_rate(e.y[-1:], e.dy[-1:])[0]) + self.s.touchdown_rate)
+            lift = max(0.0, self.s.liftoff_rate - float(e.liftoff))
+            r_g = self._sq_ground * np.concatenate([np.minimum(e.toe, 0.0), [descent, lift]])
+        else:
+            r_g = self._sq_ground
+        return np.concatenate([r_t, r_c, r_g, (self._sq_u * e.ubar).ravel()])
 
     def _terms(self, e: Experiment, ref: np.ndarray | None = None) -> dict:
         if self.s.optimizer != "lm":
             return self.cost.terms(e.ubar, e.y, self.reference() if ref is None else ref)
         r = self._residual(e)
-        k = 2 * self.biped.nq + int(self._win.sum())
+        k = 2 * self.biped.nq + int(self._win.sum()) + self._sq_ground.size
         per, clr, inp = (0.5 * float(np.sum(part**2)) for part in (r[: 2 * self.biped.nq], r[2 * self.biped.nq : k], r[k:]))
         return {"periodic": per, "clearance": clr, "input": inp, "total": per + clr + inp}
 
@@ -408,25 +433,29 @@ class ILCLearner:
     def _iterate_lm(self) -> None:
         """One Levenberg-Marquardt update of the hat-function coefficients, Jacobian by experiments."""
         s, e, n = self.s, self.current, self.biped.nq
-        B = self._p.size
+        B, nu = self._p.size, (s.basis + 1) * n
         r = self._residual(e)
         dU = np.zeros((B + 1, s.samples + 1, n))
-        for j in range(B):
+        X0 = np.repeat(self.x0[None], B + 1, 0)
+        for j in range(nu):
             dU[j + 1, :, j % n] = s.fd_step * self._H[:, j // n]
-        trials = self.plant.run_batch(self.x0, e.ubar + dU)
+        for j in range(nu, B):
+            X0[j + 1, n + j - nu] += s.fd_step
+        trials = self.plant.run_batch(X0, e.ubar + dU)
         self.trials += B + 1
         if any(t.status == "nan" for t in trials):
             self.status, self.reason = "nan", f"iteration {self.iteration + 1}: a perturbed trial blew up"
             return
         r0 = self._residual(trials[0])
-        J = np.column_stack([(self._residual(t) - r0) / s.fd_step for t in trials[1:]])
+        J = np.column_stack([(self._residual(t, x) - r0) / s.fd_step for t, x in zip(trials[1:], X0[1:])])
         A, g = J.T @ J, J.T @ r
         old = 0.5 * float(r @ r)
         while True:
             dp = -np.linalg.solve(A + self._mu * np.diag(np.diag(A) + 1e-12), g)
             p = self._p + dp
-            trial = self._trial(self.x0, self._H @ p.reshape(s.basis + 1, n))
-            new = self._cost(trial)
+            x0 = np.concatenate([self.y0, p[nu:]]) if s.learn_rates else self.x0
+            trial = self._trial(x0, self._H @ p[:nu].reshape(s.basis + 1, n))
+            new = 0.5 * float(np.sum(self._residual(trial, x0) ** 2)) if trial.status != "nan" else math.inf
             if trial.status != "nan" and not (trial.status == "fell" and e.status != "fell") and new < old:
                 self._mu = max(self._mu / 3.0, 1e-12)
                 break
@@ -435,6 +464,7 @@ class ILCLearner:
                 self.status, self.reason = "converged", f"iteration {self.iteration + 1}: no damped step lowers the cost {old:.6g}"
                 return
         self._p = p
+        self._set_x0(x0)
         if s.excite > 0:
             self._excite(trial.ubar)
         self._learn_impact(trial)
@@ -553,7 +583,7 @@ class ILCLearner:
             self.dy_minus_estimate,
             self.dy_minus_true,
             self.rls.Phi[:, :-1].copy(),
-            self.jacobian_true,
+            self.plant.true_inverse_jacobian(self.y0, self.dy0),
             gait_metrics(self, best),
         )
 
@@ -565,7 +595,9 @@ class ILCLearner:
         arrays = {
             "settings": np.array(self.s.to_json()),
             "robot": np.array(self.biped.name),
-            "ubar": self.current.ubar,
+            **_pack("current", self.current),
+            **_pack("first", self.first),
+            "plant_sub": np.array(self.plant.sub),
             "best_ubar": self.best_ubar,
             "scalars": np.array([self.K, self.iteration, self.trials, self.rises, self.best_cost]),
             "cost_history": np.array(self.cost_history),
@@ -573,7 +605,6 @@ class ILCLearner:
             "K_history": np.array(self.K_history),
             "terms": np.array(json.dumps(self.term_history)),
             "status": np.array(json.dumps([self.status, self.reason])),
-            "first_ubar": self.first.ubar,
             "lbfgs_s": np.array(self._pairs[0] if self._pairs else []).reshape(-1, *self.ubar.shape),
             "lbfgs_y": np.array(self._pairs[1] if self._pairs else []).reshape(-1, *self.ubar.shape),
             "lbfgs_prev": np.array(self._prev if self._prev is not None else []).reshape(-1, *self.ubar.shape),
@@ -605,8 +636,8 @@ class ILCLearner:
         self.rls.restore({k[4:]: z[k] for k in z.files if k.startswith("rls_")})
         status, reason = json.loads(str(z["status"]))
         self.status, self.reason = ("running", "") if status in ("done", "interrupted") else (status, reason)
-        self.first = self.plant.run(self.x0, z["first_ubar"])
-        self.current = self.plant.run(self.x0, z["ubar"])
+        self.first, self.current = _unpack(z, "first"), _unpack(z, "current")
+        self.plant.sub = int(z["plant_sub"])
         self.best_ubar = z["best_ubar"]
         self.step = float(z["step"])
         self._rng.bit_generator.state = json.loads(str(z["rng"]))
@@ -615,7 +646,22 @@ class ILCLearner:
             self._prev = tuple(z["lbfgs_prev"]) if len(z["lbfgs_prev"]) else None
         if settings.optimizer == "lm":
             self._mu, self._slow, self._p = float(z["lm"][0]), int(z["lm"][1]), z["lm"][2:].copy()
+            if settings.learn_rates:
+                self._set_x0(np.concatenate([self.y0, self._p[(settings.basis + 1) * self.biped.nq :]]))
         return self
+
+
+def _pack(prefix: str, e: Experiment) -> dict:
+    """An experiment's fields as checkpoint arrays (re-running it could integrate it differently:
+    the plant's RK4 substeps follow the trials before it)."""
+    return {f"{prefix}_{k}": np.asarray(getattr(e, k)) for k in Experiment.__dataclass_fields__}
+
+
+def _unpack(z, prefix: str) -> Experiment:
+    fields = {k: z[f"{prefix}_{k}"] for k in Experiment.__dataclass_fields__}
+    fields["status"] = str(fields["status"])
+    fields["liftoff"] = float(fields["liftoff"])
+    return Experiment(**fields)
 
 
 def gravity_stiffness(biped: Biped, contact: int = 0) -> np.ndarray:
@@ -674,6 +720,10 @@ def gait_metrics(learner: ILCLearner, e: Experiment) -> dict:
         "toe_height_mid": float(np.interp(mid, e.t, e.toe)),
         "min_toe_height_inner": float(e.toe[inner].min()),
         "toe_height_t1": float(e.toe[-1]),
+        "toe_rate_t1": float(learner.plant.toe_rate(e.y[-1:], e.dy[-1:])[0]),
+        "liftoff_rate": float(e.liftoff),
+        "max_toe_penetration": float(max(0.0, -e.toe[1:].min())),
+        "x0": learner.x0.tolist(),
         "step_length": float(e.step[0]),
         "fell": e.status == "fell",
         "trial_status": e.status,

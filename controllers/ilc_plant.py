@@ -15,17 +15,17 @@ torques are τ = Pᵀ u for θ = P q + c, so u = -K_P θ - K_D θ̇ + ū becomes
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-import scipy.linalg
 
 from pinbiped import Biped, PinbipedError
 from pinbiped.dynamics import symmetrize
 from pinbiped.impact import impact
 
-RK4_MARGIN = 2.0  # |λ| h kept below this (RK4's real-axis limit is 2.79)
+RK4_MARGIN = 2.5  # |λ| h kept below this: RK4 is stable for every left-half-plane λ with |λ| h < 2.62
 MAX_SUBSTEPS = 16
 
 
@@ -36,7 +36,8 @@ class Experiment:
     fall: fall-frame height [m] (N+1,) (inf without one); y_post, dy_post: the state just after the
     touchdown at t1 in the new stance's view [rad], [rad/s]; step: new contact relative to the old,
     (x, z) [m]; status: 'ok', 'fell' (fall frame below the spec's height), 'nan' (the state blew up)
-    or 'invalid impact' (the old stance would not lift off)."""
+    or 'invalid impact' (the old stance would not lift off); liftoff: the old stance point's vertical
+    velocity just after the touchdown [m/s] (a real touchdown has it >= 0)."""
 
     t: np.ndarray
     y: np.ndarray
@@ -48,6 +49,7 @@ class Experiment:
     dy_post: np.ndarray
     step: np.ndarray
     status: str
+    liftoff: float = math.nan
 
 
 class PDPlant:
@@ -85,6 +87,8 @@ class PDPlant:
         self.Pinv = np.linalg.inv(cm.view_P)
         self.Kq = cm.view_P.T @ (kp[:, None] * cm.view_P)
         self.Kv = cm.view_P.T @ (kd[:, None] * cm.view_P)
+        self._K = np.hstack([self.Kq, self.Kv])
+        self.sub = 1  # RK4 steps per sample of the last trial (see _substeps)
         new = biped.contacts[self.other]
         # y+ = C y- + c_C: the leg exchange of Eq. 11 from the robot's relabel map
         self.C = new.view_P @ new.joint_D @ cm.link_P @ self.Pinv
@@ -104,32 +108,40 @@ class PDPlant:
             raise PinbipedError(f"input must have shape {(N + 1, n)}, got {ubar.shape}")
         q, v = self.biped.from_view(self.contact, x0)
         tb = (ubar - self.kp * self.c) @ self.P  # Pᵀ(ū - K_P c), row per sample
-        sub = 1
-        while True:
-            Q, V = self._integrate(q, v, tb, sub)
-            if sub >= MAX_SUBSTEPS or (np.all(np.isfinite(V)) and self._stiffness(Q) * self.t1 / (N * sub) <= RK4_MARGIN):
-                break
-            sub *= 2
+        Q, V = self._substeps(lambda sub: self._integrate(q, v, tb, sub), lambda Q, V: (Q, V))
         return self._record(Q, V, ubar)
 
     def run_batch(self, x0, ubars) -> list[Experiment]:
-        """Trials from one view state ``x0`` with the inputs ``ubars`` (B, N+1, n), integrated
+        """Trials from the view state ``x0`` (2n,) or one per trial (B, 2n), with the inputs
+        ``ubars`` (B, N+1, n), integrated
         together (one ``pinocchio.abaInParallel`` call per RK4 stage); substeps as ``run`` chooses
         them for the first input."""
         n, N = self.n, self.samples
         ubars = np.asarray(ubars, dtype=float)
         if ubars.ndim != 3 or ubars.shape[1:] != (N + 1, n):
             raise PinbipedError(f"inputs must have shape (B, {N + 1}, {n}), got {ubars.shape}")
-        q, v = self.biped.from_view(self.contact, np.asarray(x0, dtype=float))
+        x0 = np.broadcast_to(np.asarray(x0, dtype=float), (len(ubars), 2 * n))
+        qv = [self.biped.from_view(self.contact, x) for x in x0]
         tb = np.einsum("bkj,ji->kib", ubars - self.kp * self.c, self.P)  # (N+1, nq, B)
-        qb, vb = np.repeat(q[:, None], len(ubars), 1), np.repeat(v[:, None], len(ubars), 1)
-        sub = 1
+        qb, vb = np.column_stack([q for q, _ in qv]), np.column_stack([v for _, v in qv])
+        Q, V = self._substeps(lambda sub: self._integrate(qb, vb, tb, sub), lambda Q, V: (Q[..., 0], V[..., 0]))
+        return [self._record(Q[..., b], V[..., b], ubars[b]) for b in range(len(ubars))]
+
+    def _substeps(self, integrate, first):
+        """Integrate with ``sub`` RK4 steps per sample, from the last trial's ``sub``: doubled until
+        the stiffness bound (of the ``first`` trajectory) allows the step or a NaN is gone, and
+        never lowered again, so that the trials a learner compares are integrated alike. ``sub``
+        is part of a checkpoint (the plant's state)."""
+        N, sub = self.samples, self.sub
         while True:
-            Q, V = self._integrate(qb, vb, tb, sub)
-            if sub >= MAX_SUBSTEPS or (np.all(np.isfinite(V[..., 0])) and self._stiffness(Q[..., 0]) * self.t1 / (N * sub) <= RK4_MARGIN):
+            Q, V = integrate(sub)
+            Qf, Vf = first(Q, V)
+            lam = self._stiffness(Qf) * self.t1 / N if np.all(np.isfinite(Vf)) else math.inf
+            if sub >= MAX_SUBSTEPS or lam / sub <= RK4_MARGIN:
                 break
             sub *= 2
-        return [self._record(Q[..., b], V[..., b], ubars[b]) for b in range(len(ubars))]
+        self.sub = sub
+        return Q, V
 
     def _integrate(self, q, v, tb, sub: int) -> tuple[np.ndarray, np.ndarray]:
         """RK4 with ``sub`` steps per sample, ū linear in between; states at the samples. ``q``, ``v``
@@ -143,54 +155,52 @@ class PDPlant:
             T = np.stack([np.interp(fine, np.arange(N + 1), col) for col in tb.reshape(N + 1, -1).T], axis=1).reshape((-1,) + tb.shape[1:])
             T0, T1 = T[:-1], T[1:]
         TM = 0.5 * (T0 + T1)
-        Q = np.empty((N + 1,) + q.shape)
-        V = np.empty((N + 1,) + q.shape)
-        Q[0], V[0] = q, v
-        m, d, Kq, Kv = self._model, self._data, self.Kq, self.Kv
+        n = self.n
+        X = np.empty((N + 1, 2 * n) + q.shape[1:])
+        x = np.concatenate((q, v))  # the state (q, v) stacked: one gain product per stage
+        X[0] = x
+        m, d, K = self._model, self._data, self._K
         if q.ndim == 1:
-            aba = lambda q, v, tau: pin.aba(m, d, q, v, tau)  # noqa: E731
+            aba = lambda x, tau: pin.aba(m, d, x[:n], x[n:], tau)  # noqa: E731
         else:
             pool = self.biped.pools[self.biped.contacts[self.contact].dyn_class]
-            aba = lambda q, v, tau: pin.abaInParallel(1, pool, q, v, tau).reshape(q.shape)  # noqa: E731
+            aba = lambda x, tau: pin.abaInParallel(1, pool, x[:n], x[n:], tau).reshape(tau.shape)  # noqa: E731
+        cat = np.concatenate
         h2, h6 = 0.5 * h, h / 6.0
         with np.errstate(all="ignore"):
             for i in range(N * sub):
-                a1 = aba(q, v, T0[i] - Kq @ q - Kv @ v)
-                q2 = q + h2 * v
-                v2 = v + h2 * a1
-                a2 = aba(q2, v2, TM[i] - Kq @ q2 - Kv @ v2)
-                q3 = q + h2 * v2
-                v3 = v + h2 * a2
-                a3 = aba(q3, v3, TM[i] - Kq @ q3 - Kv @ v3)
-                q4 = q + h * v3
-                v4 = v + h * a3
-                a4 = aba(q4, v4, T1[i] - Kq @ q4 - Kv @ v4)
-                q = q + h6 * (v + 2.0 * (v2 + v3) + v4)
-                v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+                k1 = cat((x[n:], aba(x, T0[i] - K @ x)))
+                x2 = x + h2 * k1
+                k2 = cat((x2[n:], aba(x2, TM[i] - K @ x2)))
+                x3 = x + h2 * k2
+                k3 = cat((x3[n:], aba(x3, TM[i] - K @ x3)))
+                x4 = x + h * k3
+                k4 = cat((x4[n:], aba(x4, T1[i] - K @ x4)))
+                x = x + h6 * (k1 + 2.0 * (k2 + k3) + k4)
                 if (i + 1) % sub == 0:
                     k = (i + 1) // sub
-                    Q[k], V[k] = q, v
-                    if not np.abs(v).max() < 1e6:  # blown up (or NaN)
-                        if q.ndim == 1:
-                            Q[k:], V[k:] = np.nan, np.nan
+                    X[k] = x
+                    if q.ndim == 1:
+                        if not x @ x < 1e12:  # blown up (or NaN)
+                            X[k:] = np.nan
                             break
-                        bad = ~(np.abs(v).max(axis=0) < 1e6)
-                        v[:, bad] = q[:, bad] = np.nan
-                        Q[k:, :, bad], V[k:, :, bad] = np.nan, np.nan
+                    elif not np.abs(x).max() < 1e6:
+                        bad = ~(np.abs(x).max(axis=0) < 1e6)
+                        x[:, bad] = np.nan
+                        X[k:, :, bad] = np.nan
                         if bad.all():
                             break
+        Q, V = X[:, :n], X[:, n:]
         return Q, V
 
     def _stiffness(self, Q: np.ndarray) -> float:
         """Bound on the largest |eigenvalue| [1/s] of the linearised PD loop along a trial (20
         samples): for (λ² M + λ K_D + K_P) x = 0, |λ| <= μ_max(K_D, M) + sqrt(μ_max(K_P, M))."""
-        lam = 0.0
-        for q in Q[:: max(1, self.samples // 20)]:
-            M = symmetrize(pin.crba(self._model, self._data, q))
-            mu_d = scipy.linalg.eigh(self.Kv, M, eigvals_only=True)[-1]
-            mu_p = scipy.linalg.eigh(self.Kq, M, eigvals_only=True)[-1]
-            lam = max(lam, float(mu_d + np.sqrt(mu_p)))
-        return lam
+        Ms = np.array([symmetrize(pin.crba(self._model, self._data, q)) for q in Q[:: max(1, self.samples // 20)]])
+        Li = np.linalg.inv(np.linalg.cholesky(Ms))  # μ(K, M) = eig(L⁻¹ K L⁻ᵀ), M = L Lᵀ
+        mu_d = np.linalg.eigvalsh(Li @ self.Kv @ Li.transpose(0, 2, 1))[:, -1]
+        mu_p = np.linalg.eigvalsh(Li @ self.Kq @ Li.transpose(0, 2, 1))[:, -1]
+        return float(np.max(mu_d + np.sqrt(mu_p)))
 
     def _record(self, Q: np.ndarray, V: np.ndarray, ubar: np.ndarray) -> Experiment:
         n = self.n
@@ -210,7 +220,7 @@ class PDPlant:
             status = "fell"
         elif not res.valid:
             status = "invalid impact"
-        return Experiment(self.t, y, dy, ubar, toe, fall, x_post[:n], x_post[n:], res.step_vector, status)
+        return Experiment(self.t, y, dy, ubar, toe, fall, x_post[:n], x_post[n:], res.step_vector, status, res.liftoff_velocity)
 
     # ------------------------------------------------------------------ kinematics for the cost
     def toe_height_gradient(self, y: np.ndarray) -> np.ndarray:
@@ -223,6 +233,10 @@ class PDPlant:
         dz_dpsi = -(pts.B[0][:, None] * np.sin(psi) + pts.A[0][:, None] * np.cos(psi))  # (njoints, S)
         dz_dq = dz_dpsi.T @ pts.P  # (S, nq)
         return dz_dq @ self.Pinv
+
+    def toe_rate(self, y: np.ndarray, dy: np.ndarray) -> np.ndarray:
+        """Swing-contact vertical velocity [m/s] at each sample of (y, ẏ) (N+1, n)."""
+        return np.einsum("ki,ki->k", self.toe_height_gradient(y), dy)
 
     def toe_height(self, y: np.ndarray) -> np.ndarray:
         """Swing-contact height [m] at each sample of y (N+1, n)."""

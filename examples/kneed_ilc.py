@@ -2,7 +2,11 @@
 and state-transition estimation", §5 on pinbiped's kneed biped with torso: Figs. 4-6 regenerated
 and the evidence for each reading that differs from the print.
 
-    python examples/kneed_ilc.py [--iterations N] [--evidence N] [--out DIR] [--json]
+    python examples/kneed_ilc.py [--iterations N] [--adjoint N] [--evidence N] [--out DIR] [--json]
+
+The figures come from the default learner (measured periodicity, Levenberg-Marquardt on trials);
+``--adjoint N`` iterations of the adjoint laws with Eq. 32's estimated reference (3-step, L-BFGS)
+show why that is not the default; ``--evidence N`` adds runs given the model's true ẏd⁻.
 
 Writes cost.png (Fig. 4), estimation_error.png (Fig. 5), stick.png (Fig. 6), learned.html (the
 learned motion, four steps) and summary.json; prints paper | pinbiped | note.
@@ -63,7 +67,8 @@ def eq39_touchdown(biped: Biped, x0: np.ndarray, plant) -> dict:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--iterations", type=int, default=1000, help="learning updates of the default run (paper: 5000)")
+    ap.add_argument("--iterations", type=int, default=1000, help="most updates of the default run (it stops on convergence)")
+    ap.add_argument("--adjoint", type=int, default=300, metavar="N", help="iterations of the 3-step law with Eq. 32's reference (0: skip)")
     ap.add_argument("--out", default="out/kneed_ilc", help="output directory")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")
     ap.add_argument("--evidence", type=int, default=0, metavar="N", help="also run N iterations with the true ẏd⁻ at Λ_y = 30 and 3000")
@@ -79,6 +84,9 @@ def main() -> int:
     m = res.metrics
     stiff = gravity_stiffness(biped)
     paper_gains = ILCSettings.paper(samples=default.samples)
+    if args.adjoint:
+        adj_settings = replace_settings(default, optimizer="lbfgs", weights=replace_settings(default.weights, lam_h=10.0))
+        adj = ILCLearner(biped, adj_settings).run(args.adjoint)
     errs = {
         "3-step, derived w̄, printed gains": adjoint_error(biped, replace_law(paper_gains, "3step")),
         "2-step, printed gains": adjoint_error(biped, paper_gains),
@@ -117,7 +125,13 @@ def main() -> int:
             ", ".join(f"{s:.1f}" for s in stiff[:3]) + " N m/rad",
             "printed k_p = 20, 10, 10 are below: the PD loop alone falls",
         ),
-        ("default gains k_p", "20, 10, 10, 10, 10", ", ".join(f"{k:.0f}" for k in default.kp), "10 + 1.5 max(0, -∂²U/∂θ²) (Remark 1)"),
+        (
+            "default gains k_p",
+            "20, 10, 10, 10, 10",
+            ", ".join(f"{k:.0f}" for k in default.kp),
+            "1.5 max(0, -∂²U/∂θ²) + min(10, 900 m_eff) (Remark 1)",
+        ),
+        ("default gains k_d", "15, 6, 6, 6, 6", ", ".join(f"{k:.1f}" for k in default.kd), "max(3, k_p/10), damping ratio <= 2"),
         ("RK4 samples on [0, t1]", "not stated", f"{default.samples}", "|λ| h <= 0.75 for the stiffest PD-loop mode"),
         ("t1", "not stated", f"{default.t1} s", "ν2's window mid ± Δt̄ = ±0.3 s needs t1 >= 0.6; 0.8 leaves 0.1 s each side"),
         ("Eq. 20", "½(1 - cos)", "½(1 + cos)", "the printed form is 0 at mid-step (Fig. 3 shows 1)"),
@@ -128,15 +142,15 @@ def main() -> int:
     rows += [
         (
             "cost (Fig. 4)",
-            "decreases monotonically",
-            f"{res.cost_history[0]:.4g} -> {res.cost_history[-1]:.4g}",
-            f"monotone: {res.summary()['cost_monotone']}",
+            "decreases monotonically (5000 it.)",
+            f"{res.cost_history[0]:.4g} -> {res.cost_history[-1]:.4g} in {res.iterations} it., {res.seconds:.0f} s",
+            f"monotone: {res.summary()['cost_monotone']}; {res.status}; measured periodic term, LM",
         ),
         (
             "estimation error (Fig. 5)",
             "decreases",
             f"{res.estimation_error_history[0]:.3g} -> {res.estimation_error_history[-1]:.3g} rad/s",
-            "RLS α = 2 shrinks the Jacobian: see note",
+            "RLS on the learner's trials (+1 N m excitation); the LM learner does not use it",
         ),
         (
             "terminal periodicity error",
@@ -145,8 +159,29 @@ def main() -> int:
             f"angles {m['terminal_angle_error']:.3g} rad, rates {m['terminal_rate_error']:.3g} rad/s",
         ),
         ("toe at mid-step (Fig. 6)", f">= h_d = {m['h_d']} m", f"{m['min_toe_clearance_mid']:.3f} m", "min over mid ± Δt̄/2"),
-        ("step length", "-", f"{m['step_length']:.3f} m", "Eq. 39 lands the swing toe under the hip"),
+        ("step length", "-", f"{m['step_length']:.3f} m", "set by Eq. 39's angles: the swing toe lands 0.12 m behind"),
     ]
+    x39 = np.asarray(default.x0)
+    for label, x in (("Eq. 39", x39), ("Eq. 39 mirrored (all signs flipped)", -x39)):
+        td = eq39_touchdown(biped, x, learner.plant)
+        rows.append(
+            (
+                f"touchdown implied by {label}",
+                "-",
+                f"swing toe {td['toe_rate']:+.3f} m/s, {td['lost']:.3f} J lost",
+                "a real touchdown" if td["valid"] else f"not a touchdown: {td['reason']}",
+            )
+        )
+    if args.adjoint:
+        ma = adj.metrics
+        rows.append(
+            (
+                f"3-step law, L-BFGS, Eq. 32 reference, {adj.iterations} it.",
+                "periodic gait",
+                f"periodicity {ma['terminal_periodicity_error']:.3g}",
+                f"cost monotone: {adj.summary()['cost_monotone']}; estimate error {adj.estimation_error_history[-1]:.3g} rad/s",
+            )
+        )
     if args.evidence:
         for ly in (30.0, 3e3):
             w = CostWeights(lam_y=(ly,) * 5, lam_u=(1e-6,) * 5, lam_h=10.0, h_d=0.05, dt_end=0.08, dt_mid=0.3)

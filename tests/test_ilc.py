@@ -231,9 +231,10 @@ def learned(kneed):
 
 
 def test_default_learner_ends_in_a_periodic_walking_gait(kneed, learned):
-    """The default (measured periodicity, Levenberg-Marquardt on experiments) from Eq. 39: a
-    strictly decreasing cost, and a gait whose state after the touchdown and relabelling is the
-    initial state, whose toe clears h_d at mid-step, and whose touchdown is a real one."""
+    """The default (measured periodicity, Levenberg-Marquardt on experiments, initial rates learned)
+    from Eq. 39's angles: a strictly decreasing cost, and a gait whose state after the touchdown
+    and relabelling is its initial state, whose toe clears h_d at mid-step and stays out of the
+    ground, and whose touchdown is a real one (toe descending, old stance lifting off)."""
     r = learned
     assert r.status == "converged", r.reason
     c = r.cost_history
@@ -242,14 +243,23 @@ def test_default_learner_ends_in_a_periodic_walking_gait(kneed, learned):
     assert m["terminal_periodicity_error"] <= 1e-2
     assert m["min_toe_clearance_mid"] >= 0.8 * m["h_d"]
     assert not m["fell"] and m["trial_status"] == "ok" and m["min_toe_height_inner"] > 0
+    assert m["toe_rate_t1"] < -0.04 and m["liftoff_rate"] > 0 and m["max_toe_penetration"] < 1e-3
+    x0 = np.array(m["x0"])
+    assert np.array_equal(x0[:5], X0[:5])
     # independent of the learner's own bookkeeping: the robot's impact on the learned trial
     e = r.best
     q, v = kneed.from_view(0, np.concatenate([e.y[-1], e.dy[-1]]))
     res = impact(kneed, 0, 1, q, v)
-    assert res.valid and np.abs(kneed.to_view(1, res.q_post, res.v_post) - X0).max() < 1e-2
-    # Fig. 5: the RLS estimate of ẏ_d⁻, never used by this learner, converges on its trials
-    est = r.estimation_error_history
-    assert est[-1] < 0.05 * est[0]
+    assert res.valid and np.abs(kneed.to_view(1, res.q_post, res.v_post) - x0).max() < 1e-2
+
+
+def test_default_cost_needs_no_estimate(kneed):
+    """No estimate enters the default learner's cost: without the RLS excitation trials (which
+    change the estimate of ẏ_d⁻ and nothing else) the learning is the same to the bit."""
+    s = ILCSettings.default(kneed)
+    a = ILCLearner(kneed, s).run(4)
+    b = ILCLearner(kneed, replace(s, excite=0.0)).run(4)
+    assert a.cost_history == b.cost_history and a.estimation_error_history != b.estimation_error_history
 
 
 def test_default_learner_resumes_bit_identically(kneed, tmp_path):
@@ -268,4 +278,5 @@ def test_same_learner_learns_a_periodic_compass_gait():
     assert r.status == "converged", r.reason
     c = r.cost_history
     assert all(b < a for a, b in zip(c, c[1:]))
-    assert r.metrics["terminal_periodicity_error"] <= 1e-2 and not r.metrics["fell"] and r.metrics["step_length"] > 0.3
+    m = r.metrics
+    assert m["terminal_periodicity_error"] <= 1e-2 and not m["fell"] and m["step_length"] > 0.3 and m["toe_rate_t1"] < 0

@@ -204,3 +204,23 @@ def test_dgf_plans_and_tracks_steps_on_bolt(tmp_path):
     for e, planned in zip(tr.events, (0.6, 1.2)):
         assert abs(e.t - planned) < 0.02
     assert res.steps[0]["max_tracking_error"] < 0.01
+
+
+def test_ilc_learns_a_periodic_gait_on_bolt(tmp_path):
+    """Satoh & Fujimoto's learner, unchanged, on Bolt (ankle torque at the point foot declared, as
+    the papers' flat foot): from the spec's post-touchdown state, a periodic gait whose swing foot
+    clears h_d at mid-step and lands ahead."""
+    from importlib import resources
+
+    from controllers.ilc import ILCLearner, ILCSettings
+
+    spec = (resources.files("pinbiped.urdf") / "bolt.toml").read_text().replace("ankle_actuated = false", "ankle_actuated = true")
+    (tmp_path / "bolt.toml").write_text(spec)
+    robot = Biped.from_urdf("bolt", spec=tmp_path / "bolt.toml")
+    r = ILCLearner(robot, ILCSettings.default(robot)).run(40)
+    c = r.cost_history
+    assert r.status in ("done", "converged") and all(b < a for a, b in zip(c, c[1:]))
+    m = r.metrics
+    assert m["terminal_periodicity_error"] <= 1e-2 and m["min_toe_clearance_mid"] >= 0.8 * m["h_d"]
+    assert not m["fell"] and m["trial_status"] == "ok" and m["min_toe_height_inner"] > 0 and m["step_length"] > 0.1
+    assert m["toe_rate_t1"] < 0 and m["liftoff_rate"] > 0 and m["max_toe_penetration"] < 1e-3
