@@ -25,7 +25,7 @@ from pinbiped import Biped, PinbipedError
 from pinbiped.dynamics import symmetrize
 from pinbiped.impact import impact
 
-RK4_MARGIN = 2.5  # |λ| h kept below this: RK4 is stable for every left-half-plane λ with |λ| h < 2.62
+RK4_DECAY = 0.95  # |R(hλ)| of RK4 kept below this for every fast mode (|hλ| >= 1) of the PD loop
 MAX_SUBSTEPS = 16
 
 
@@ -50,6 +50,13 @@ class Experiment:
     step: np.ndarray
     status: str
     liftoff: float = math.nan
+
+
+def _rk4_damps(z: np.ndarray) -> bool:
+    """RK4's amplification |R(z)| = |1 + z + z²/2 + z³/6 + z⁴/24| <= RK4_DECAY for every z = hλ
+    with |z| >= 1 (slower modes are resolved; on the real axis this allows |z| up to 2.75)."""
+    z = z[np.abs(z) >= 1.0]
+    return bool(np.all(np.abs(1 + z * (1 + z * (0.5 + z * (1 / 6 + z / 24)))) <= RK4_DECAY))
 
 
 class PDPlant:
@@ -129,15 +136,14 @@ class PDPlant:
 
     def _substeps(self, integrate, first):
         """Integrate with ``sub`` RK4 steps per sample, from the last trial's ``sub``: doubled until
-        the stiffness bound (of the ``first`` trajectory) allows the step or a NaN is gone, and
+        RK4 damps every fast mode of the PD loop along the ``first`` trajectory (``RK4_DECAY``), and
         never lowered again, so that the trials a learner compares are integrated alike. ``sub``
         is part of a checkpoint (the plant's state)."""
         N, sub = self.samples, self.sub
         while True:
             Q, V = integrate(sub)
             Qf, Vf = first(Q, V)
-            lam = self._stiffness(Qf) * self.t1 / N if np.all(np.isfinite(Vf)) else math.inf
-            if sub >= MAX_SUBSTEPS or lam / sub <= RK4_MARGIN:
+            if sub >= MAX_SUBSTEPS or (np.all(np.isfinite(Vf)) and _rk4_damps(self._modes(Qf) * self.t1 / (N * sub))):
                 break
             sub *= 2
         self.sub = sub
@@ -193,14 +199,16 @@ class PDPlant:
         Q, V = X[:, :n], X[:, n:]
         return Q, V
 
-    def _stiffness(self, Q: np.ndarray) -> float:
-        """Bound on the largest |eigenvalue| [1/s] of the linearised PD loop along a trial (20
-        samples): for (λ² M + λ K_D + K_P) x = 0, |λ| <= μ_max(K_D, M) + sqrt(μ_max(K_P, M))."""
-        Ms = np.array([symmetrize(pin.crba(self._model, self._data, q)) for q in Q[:: max(1, self.samples // 20)]])
-        Li = np.linalg.inv(np.linalg.cholesky(Ms))  # μ(K, M) = eig(L⁻¹ K L⁻ᵀ), M = L Lᵀ
-        mu_d = np.linalg.eigvalsh(Li @ self.Kv @ Li.transpose(0, 2, 1))[:, -1]
-        mu_p = np.linalg.eigvalsh(Li @ self.Kq @ Li.transpose(0, 2, 1))[:, -1]
-        return float(np.max(mu_d + np.sqrt(mu_p)))
+    def _modes(self, Q: np.ndarray) -> np.ndarray:
+        """Eigenvalues λ [1/s] of the PD loop with M frozen, (λ² M + λ K_D + K_P) x = 0, at 20
+        samples of a trial (gravity and Coriolis terms are slow beside them)."""
+        n = self.n
+        Mi = np.linalg.inv([symmetrize(pin.crba(self._model, self._data, q)) for q in Q[:: max(1, self.samples // 20)]])
+        A = np.zeros((len(Mi), 2 * n, 2 * n))
+        A[:, :n, n:] = np.eye(n)
+        A[:, n:, :n] = -Mi @ self.Kq
+        A[:, n:, n:] = -Mi @ self.Kv
+        return np.linalg.eigvals(A).ravel()
 
     def _record(self, Q: np.ndarray, V: np.ndarray, ubar: np.ndarray) -> Experiment:
         n = self.n

@@ -150,7 +150,7 @@ def main() -> int:
             "estimation error (Fig. 5)",
             "decreases",
             f"{res.estimation_error_history[0]:.3g} -> {res.estimation_error_history[-1]:.3g} rad/s",
-            "RLS on the learner's trials (+1 N m excitation); the LM learner does not use it",
+            "RLS on the trials (+1 N m excitation), at the moving learned x0; the LM learner does not use it",
         ),
         (
             "terminal periodicity error",
@@ -159,19 +159,26 @@ def main() -> int:
             f"angles {m['terminal_angle_error']:.3g} rad, rates {m['terminal_rate_error']:.3g} rad/s",
         ),
         ("toe at mid-step (Fig. 6)", f">= h_d = {m['h_d']} m", f"{m['min_toe_clearance_mid']:.3f} m", "min over mid ± Δt̄/2"),
-        ("step length", "-", f"{m['step_length']:.3f} m", "set by Eq. 39's angles: the swing toe lands 0.12 m behind"),
+        ("step length", "-", f"{m['step_length']:.3f} m", "set by Eq. 39's angles: the robot walks toward -x as read here"),
     ]
-    x39 = np.asarray(default.x0)
-    for label, x in (("Eq. 39", x39), ("Eq. 39 mirrored (all signs flipped)", -x39)):
-        td = eq39_touchdown(biped, x, learner.plant)
-        rows.append(
-            (
-                f"touchdown implied by {label}",
-                "-",
-                f"swing toe {td['toe_rate']:+.3f} m/s, {td['lost']:.3f} J lost",
-                "a real touchdown" if td["valid"] else f"not a touchdown: {td['reason']}",
-            )
+    td = eq39_touchdown(biped, np.asarray(default.x0), learner.plant)
+    real = td["valid"] and td["toe_rate"] < 0
+    rows.append(
+        (
+            "touchdown implied by Eq. 39 (x(t1)⁻ = g_Π(x_t0))",
+            "-",
+            f"swing toe {td['toe_rate']:+.3f} m/s, {td['lost']:.3f} J lost",
+            "a real touchdown" if real else "not a touchdown: the toe must rise into the ground; the default learns ẏ_t0",
         )
+    )
+    rows.append(
+        (
+            "learned initial rates ẏ_t0",
+            "0, 2.5, 0.1, 4.5, -2.5 (Eq. 39)",
+            ", ".join(f"{v:.2f}" for v in learner.x0[5:]),
+            f"touchdown: toe {m['toe_rate_t1']:+.3f} m/s, old stance lifts at {m['liftoff_rate']:+.3f} m/s",
+        )
+    )
     if args.adjoint:
         ma = adj.metrics
         rows.append(
@@ -185,7 +192,7 @@ def main() -> int:
     if args.evidence:
         for ly in (30.0, 3e3):
             w = CostWeights(lam_y=(ly,) * 5, lam_u=(1e-6,) * 5, lam_h=10.0, h_d=0.05, dt_end=0.08, dt_mid=0.3)
-            o = OracleLearner(biped, replace_settings(default, weights=w, excite=0.0))
+            o = OracleLearner(biped, replace_settings(default, optimizer="lbfgs", weights=w, excite=0.0))
             ro = o.run(args.evidence)
             mo = gait_metrics(o, ro.best)
             per, rate = mo["terminal_periodicity_error"], mo["terminal_rate_error"]

@@ -86,6 +86,60 @@ def adjoint_errors(kneed, law, settings):
     return max(rel)
 
 
+def linearised_response(L, e, b):
+    """L b from the model linearised along the trial with Pinocchio's ABA derivatives:
+    δẋ = A(t) δx + B(t) δū, δy = P δq, integrated by RK4 with A, B linear between samples."""
+    import pinocchio as pin
+
+    plant = L.plant
+    cm = plant.biped.contacts[plant.contact]
+    n, N = plant.n, plant.samples
+    h = plant.t1 / N
+    Q, V = (e.y - plant.c) @ plant.Pinv.T, e.dy @ plant.Pinv.T
+    TB = (e.ubar - plant.kp * plant.c) @ plant.P
+    A, B = [], []
+    for q, v, tb in zip(Q, V, TB):
+        dq, dv, Minv = pin.computeABADerivatives(cm.model, cm.data, q, v, tb - plant.Kq @ q - plant.Kv @ v)
+        Minv = np.triu(Minv) + np.triu(Minv, 1).T
+        A.append(np.block([[np.zeros((n, n)), np.eye(n)], [dq - Minv @ plant.Kq, dv - Minv @ plant.Kv]]))
+        B.append(np.vstack([np.zeros((n, n)), Minv @ plant.P.T]))
+    x = np.zeros(2 * n)
+    out = [plant.P @ x[:n]]
+    for k in range(N):
+        Am, Bm, bm = 0.5 * (A[k] + A[k + 1]), 0.5 * (B[k] + B[k + 1]), 0.5 * (b[k] + b[k + 1])
+        k1 = A[k] @ x + B[k] @ b[k]
+        k2 = Am @ (x + 0.5 * h * k1) + Bm @ bm
+        k3 = Am @ (x + 0.5 * h * k2) + Bm @ bm
+        k4 = A[k + 1] @ (x + h * k3) + B[k + 1] @ b[k + 1]
+        x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        out.append(plant.P @ x[:n])
+    return np.array(out)
+
+
+def test_adjoint_from_experiments_matches_the_linearised_model(kneed):
+    """The adjoint output of the 3-step law (Eqs. 33-35, variational symmetry) against the adjoint
+    of the model linearised with Pinocchio's derivatives, ⟨L* a, b⟩ = ⟨a, L b⟩, at large PD gains
+    (Remark 1), to first order in ε: the error shrinks with ε until it reaches the discretisation."""
+    L = ILCLearner(kneed, ILCSettings.paper(law="3step", **LARGE))
+    L.start()
+    e = L.current
+    a = L.cost.grad_y(e.y, L.reference())
+    w = L.cost.quad[:, None]
+    rng = np.random.default_rng(4)
+    bs = [rng.standard_normal(e.ubar.shape) for _ in range(3)]
+    model = [np.sum(w * a * linearised_response(L, e, b)) for b in bs]
+    # the linearisation itself against the plant's forward differences
+    fd = [(L.plant.run(L.x0, e.ubar + 1e-6 * b).y - e.y) / 1e-6 for b in bs]
+    assert max(abs(np.sum(w * a * f) - m) / abs(m) for f, m in zip(fd, model)) < 1e-3
+
+    def error(eps):
+        adj = L.adjoint(e, a, eps / np.abs(a).max())
+        return max(abs(np.sum(w * adj * b) - m) / abs(m) for b, m in zip(bs, model))
+
+    big, small = error(1.0), error(1e-3)
+    assert small < 5e-3 and small < big
+
+
 def test_variational_symmetry_adjoint(kneed):
     """Eq. 5 with ψ the time-reversed trajectory and w̄ = R(ū) - 2 K_D R(ẏ) (3-step law) gives the
     adjoint to < 0.5 % at the printed and at large PD gains. Using the trajectory itself (2-step law,
@@ -176,6 +230,10 @@ def test_cli_learn_ilc(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["cost_history"][:5] == doc["cost_history"]
     assert main(["learn", "ilc", "rimless_wheel", "--iterations", "2"]) == 2
     assert "needs a biped" in capsys.readouterr().err
+    assert main(["learn", "ilc", "bolt", "--iterations", "1"]) == 2
+    assert "ankle_actuated" in capsys.readouterr().err
+    assert main(["learn", "ilc", "bolt", "--ankle-torque", "--iterations", "1", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["iterations"] == 1
 
 
 def test_plant_substeps_keep_rk4_stable(kneed):
