@@ -168,7 +168,7 @@ def main() -> int:
             "touchdown implied by Eq. 39 (x(t1)⁻ = g_Π(x_t0))",
             "-",
             f"swing toe {td['toe_rate']:+.3f} m/s, {td['lost']:.3f} J lost",
-            "a real touchdown" if real else "not a touchdown: the toe must rise into the ground; the default learns ẏ_t0",
+            "a real touchdown" if real else "not a touchdown: the toe would rise into contact; the default learns ẏ_t0",
         )
     )
     rows.append(
@@ -190,6 +190,16 @@ def main() -> int:
             )
         )
     if args.evidence:
+        held = ILCLearner(biped, replace_settings(default, learn_rates=False)).run(args.evidence)
+        mh = held.metrics
+        rows.append(
+            (
+                f"Eq. 39's rates held (learn_rates = False), {held.iterations} it.",
+                "-",
+                f"periodicity {mh['terminal_periodicity_error']:.3g}",
+                f"toe {1e3 * mh['max_toe_penetration']:.1f} mm into the ground before t1, rising at {mh['toe_rate_t1']:+.3f} m/s",
+            )
+        )
         for ly in (30.0, 3e3):
             w = CostWeights(lam_y=(ly,) * 5, lam_u=(1e-6,) * 5, lam_h=10.0, h_d=0.05, dt_end=0.08, dt_mid=0.3)
             o = OracleLearner(biped, replace_settings(default, optimizer="lbfgs", weights=w, excite=0.0))
