@@ -338,3 +338,23 @@ def test_same_learner_learns_a_periodic_compass_gait():
     assert all(b < a for a, b in zip(c, c[1:]))
     m = r.metrics
     assert m["terminal_periodicity_error"] <= 1e-2 and not m["fell"] and m["step_length"] > 0.3 and m["toe_rate_t1"] < 0
+
+
+def test_ctrl_c_checkpoints_and_resume_finishes_the_same_run(tmp_path):
+    compass = Biped.from_urdf("compass")
+    s = ILCSettings.default(compass)
+    a = ILCLearner(compass, s).run(8)
+    L = ILCLearner(compass, s)
+    step = L.iterate
+
+    def interrupted_at_3():
+        if L.iteration == 3:
+            raise KeyboardInterrupt
+        step()
+
+    L.iterate = interrupted_at_3
+    ck = tmp_path / "c.npz"
+    r = L.run(8, checkpoint=ck, every=100)
+    assert r.status == "interrupted" and r.iterations == 3 and ck.exists()
+    b = ILCLearner.resume(compass, s, ck).run(8)
+    assert b.status == "done" and b.cost_history == a.cost_history and np.array_equal(b.best.ubar, a.best.ubar)
