@@ -194,7 +194,7 @@ class ILCSettings:
 class LearnResult:
     """Outcome of a learning run. status: 'converged'|'done'|'stalled'|'diverged'|'fell'|'nan'|
     'interrupted'. Histories per accepted iteration: cost (total Γ̂), the three terms, ‖ỹ_d⁻ - ẏ_d⁻‖
-    [rad/s], K. best: the experiment of the best iterate (its ū is ``best.ubar``)."""
+    [rad/s], the accepted step (K; with lm the damping μ). best: the experiment of the best iterate (its ū is ``best.ubar``)."""
 
     status: str
     reason: str
@@ -549,7 +549,7 @@ class ILCLearner:
                 self.iterate()
                 if bar is not None:
                     bar.update(1)
-                    bar.set_postfix(cost=f"{self.cost_history[-1]:.4g}", K=f"{self.K:.3g}")
+                    bar.set_postfix(cost=f"{self.cost_history[-1]:.4g}", step=f"{self.step:.3g}")
                 if checkpoint is not None and self.iteration % every == 0:
                     self.save(checkpoint)
         except KeyboardInterrupt:
