@@ -39,6 +39,7 @@ import numpy as np
 import scipy.linalg
 
 from pinbiped import Biped, PinbipedError
+from pinbiped.metrics import zmp
 
 from .ilc_cost import Cost, CostWeights, penalty, reverse
 from .ilc_plant import Experiment, PDPlant
@@ -80,7 +81,10 @@ class ILCSettings:
     toe is kept above the ground over the whole step (λ_h ∫ min(0, h)² dt) and made to come down at
     ``touchdown_rate`` [m/s] or faster at t1 (weighted as a rate of the periodic term, per m/s as
     per rad/s: ½ lam_x rate_time² max(0, ḣ(t1) + touchdown_rate)²), and the old stance made to lift
-    off at ``liftoff_rate`` [m/s] or faster just after it (weighted alike): with Eq. 39's
+    off at ``liftoff_rate`` [m/s] or faster just after it (weighted alike), and the ground kept
+    pushing on the stance foot with at least ``normal_force`` × m g (``lam_normal`` ∫ min(0, R_z/mg -
+    that)² dt on every other sample: a pinned model would otherwise pull on the ground; friction is
+    not constrained, as in the papers, and reported): with Eq. 39's
     rates held the only periodic gaits touch down with the swing toe rising at 0.25 m/s, out of the
     ground.
     """
@@ -115,6 +119,8 @@ class ILCSettings:
     learn_rates: bool = True
     touchdown_rate: float = 0.05
     liftoff_rate: float = 0.01
+    normal_force: float = 0.1
+    lam_normal: float = 1e4
 
     def __post_init__(self):
         if self.law not in LAWS:
@@ -281,6 +287,8 @@ class ILCLearner:
             self._sq_clear = np.sqrt(s.weights.lam_h * self.cost.nu2[self._win] * self.cost.quad[self._win])
             ground = np.append(np.sqrt(s.weights.lam_h * self.cost.quad), [math.sqrt(s.lam_x) * s.rate_time] * 2)
             self._sq_ground = ground if s.learn_rates else np.zeros(0)
+            lam_n = s.lam_normal if s.learn_rates else 0.0
+            self._sq_normal = np.sqrt(lam_n * 2.0 * self.cost.quad[::2])
             self._sq_u = np.sqrt(self.cost.quad[:, None] * self.cost.lam_u)
             self._D = math.sqrt(s.lam_x) * np.concatenate([np.ones(n), np.full(n, s.rate_time)])
 
@@ -321,13 +329,18 @@ class ILCLearner:
             r_g = self._sq_ground * np.concatenate([np.minimum(e.toe, 0.0), [descent, lift]])
         else:
             r_g = self._sq_ground
-        return np.concatenate([r_t, r_c, r_g, (self._sq_u * e.ubar).ravel()])
+        if self.s.learn_rates:
+            Rz = self.plant.ground_force(e, 2)[:, 1] / (self.biped.mass * self.biped.gravity)
+            r_n = self._sq_normal * np.minimum(0.0, Rz - self.s.normal_force)
+        else:
+            r_n = self._sq_normal
+        return np.concatenate([r_t, r_c, r_g, r_n, (self._sq_u * e.ubar).ravel()])
 
     def _terms(self, e: Experiment, ref: np.ndarray | None = None) -> dict:
         if self.s.optimizer != "lm":
             return self.cost.terms(e.ubar, e.y, self.reference() if ref is None else ref)
         r = self._residual(e)
-        k = 2 * self.biped.nq + int(self._win.sum()) + self._sq_ground.size
+        k = 2 * self.biped.nq + int(self._win.sum()) + self._sq_ground.size + self._sq_normal.size
         per, clr, inp = (0.5 * float(np.sum(part**2)) for part in (r[: 2 * self.biped.nq], r[2 * self.biped.nq : k], r[k:]))
         return {"periodic": per, "clearance": clr, "input": inp, "total": per + clr + inp}
 
@@ -712,6 +725,8 @@ def gait_metrics(learner: ILCLearner, e: Experiment) -> dict:
     window = np.abs(e.t - mid) <= 0.5 * s.weights.dt_mid
     inner = (e.t > 0.1 * s.t1) & (e.t < 0.9 * s.t1)
     x_post = np.concatenate([e.y_post, e.dy_post])
+    R = learner.plant.ground_force(e)
+    z = zmp(learner.plant.torques(e), R)
     return {
         "terminal_periodicity_error": float(np.linalg.norm(x_post - learner.x0)),
         "terminal_angle_error": float(np.abs(e.y_post - learner.y0).max()),
@@ -725,6 +740,10 @@ def gait_metrics(learner: ILCLearner, e: Experiment) -> dict:
         "max_toe_penetration": float(max(0.0, -e.toe[1:].min())),
         "x0": learner.x0.tolist(),
         "step_length": float(e.step[0]),
+        "zmp_range": [float(z.min()), float(z.max())],
+        "foot_length_needed": float(z.max() - z.min()),
+        "normal_force_min": float(R[:, 1].min()),
+        "friction_ratio_max": float(np.abs(R[:, 0] / R[:, 1]).max()),
         "fell": e.status == "fell",
         "trial_status": e.status,
         "h_d": s.weights.h_d,

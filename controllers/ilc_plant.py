@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from pinbiped import Biped, PinbipedError
-from pinbiped.dynamics import symmetrize
+from pinbiped.dynamics import ground_reaction, symmetrize
 from pinbiped.impact import impact
 
 RK4_DECAY = 0.95  # |R(hλ)| of RK4 kept below this for every fast mode (|hλ| >= 1) of the PD loop
@@ -241,6 +241,18 @@ class PDPlant:
         dz_dpsi = -(pts.B[0][:, None] * np.sin(psi) + pts.A[0][:, None] * np.cos(psi))  # (njoints, S)
         dz_dq = dz_dpsi.T @ pts.P  # (S, nq)
         return dz_dq @ self.Pinv
+
+    def torques(self, e: Experiment) -> np.ndarray:
+        """The joint torques [N m] the PD loop applied at each sample (pinned coordinates)."""
+        Q, V = (e.y - self.c) @ self.Pinv.T, e.dy @ self.Pinv.T
+        return (e.ubar - self.kp * self.c) @ self.P - Q @ self.Kq.T - V @ self.Kv.T
+
+    def ground_force(self, e: Experiment, every: int = 1) -> np.ndarray:
+        """The ground's force on the robot at the stance contact, world (x, z) [N], at every
+        ``every``-th sample."""
+        Q, V = (e.y[::every] - self.c) @ self.Pinv.T, e.dy[::every] @ self.Pinv.T
+        cm = self.biped.contacts[self.contact]
+        return np.array([ground_reaction(cm, q, v, t) for q, v, t in zip(Q, V, self.torques(e)[::every])])
 
     def toe_rate(self, y: np.ndarray, dy: np.ndarray) -> np.ndarray:
         """Swing-contact vertical velocity [m/s] at each sample of (y, ẏ) (N+1, n)."""

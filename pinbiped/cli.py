@@ -228,6 +228,7 @@ def analysis_report(biped, fp, mu: float | None = None) -> dict:
         "energy_lost_per_step": m["energy_lost"],
         "loss_coefficient": m["loss_coefficient"],
         "zmp_range": [m["zmp_min"], m["zmp_max"]] if has_ankle else None,
+        "foot_length_needed": m["foot_length_needed"] if has_ankle else None,
         "normal_force_min": m["normal_force_min"],
         "friction_ratio_max": m["friction_ratio_max"],
         "contact_violations": m["contact_violations"],
@@ -296,6 +297,7 @@ def cmd_analyze(args) -> int:
     ]
     if rep["zmp_range"]:
         rows.append(["ZMP range [m]", f"{rep['zmp_range'][0]:.4f} .. {rep['zmp_range'][1]:.4f}"])
+        rows.append(["foot length needed [m]", f"{rep['foot_length_needed']:.4f}"])
     print(_table(rows, ["quantity", "value"]))
     print("multipliers: " + ", ".join(f"{z:.6g}" for z in fp.multipliers))
     return 0
@@ -326,6 +328,11 @@ def cmd_plan(args) -> int:
         "verify_error": res.verify_error,
         "integrations": res.gf.integrations,
     }
+    if biped.contacts[0].actuated[0] and tr.n_steps:  # the ankle torque needs a foot this long
+        from .metrics import step_metrics, summary
+
+        m = summary(step_metrics(biped, tr))
+        doc["zmp_range"], doc["foot_length_needed"] = [m["zmp_min"], m["zmp_max"]], m["foot_length_needed"]
     if args.out:
         tr.save(args.out)
     _show(args, [(biped, tr)], "pinbiped: DGF plan")
@@ -341,6 +348,9 @@ def cmd_plan(args) -> int:
             f"precompute {res.gf.precompute_seconds:.3f} s, on demand {res.on_demand_us:.0f} µs per step (100 samples), "
             f"agreement with the Hamiltonian-exponential solution {res.verify_error:.1e}; walk: {tr.status} ({tr.reason})"
         )
+        if "foot_length_needed" in doc:
+            z0, z1 = doc["zmp_range"]
+            print(f"ZMP {z0:.4f} .. {z1:.4f} m: the ankle torque needs a foot {doc['foot_length_needed']:.4f} m long")
     return 0 if tr.status == "ok" else 1
 
 

@@ -66,6 +66,13 @@ def world_energy(biped: Biped, contact: int, q: np.ndarray, v: np.ndarray, stanc
     return kinetic_energy(cm, q, v), pe
 
 
+def zmp(tau: np.ndarray, reaction: np.ndarray) -> np.ndarray:
+    """Centre of pressure along the ground from the stance contact [m] that the ankle torque
+    ``tau[:, 0]`` [N m] needs under the ground reactions ``reaction`` (x, z) [N]: -u_ankle / R_z
+    (the papers' flat foot; the foot must reach from its minimum to its maximum)."""
+    return -np.asarray(tau)[:, 0] / np.asarray(reaction)[:, 1]
+
+
 def step_metrics(biped: Biped, traj: Trajectory) -> list[StepMetrics]:
     """Metrics of every completed step of a recorded trajectory."""
     if traj.n_steps == 0:
@@ -98,8 +105,8 @@ def step_metrics(biped: Biped, traj: Trajectory) -> list[StepMetrics]:
         dist = ev.step_length * cos_slope
         gravity_work = float(P[0] - P[-1])
         if ankle:
-            zmp = -np.array([traj.tau[i][0] for i in idx]) / R[:, 1]
-            zmin, zmax = float(zmp.min()), float(zmp.max())
+            z = zmp(traj.tau[idx], R)
+            zmin, zmax = float(z.min()), float(z.max())
         else:
             zmin = zmax = float("nan")
         out.append(
@@ -139,6 +146,7 @@ def summary(steps: list[StepMetrics], mu: float | None = None) -> dict:
     mean = {f: float(np.mean([getattr(s, f) for s in steps])) for f in StepMetrics.__dataclass_fields__}
     mean["zmp_min"] = float(min(s.zmp_min for s in steps))
     mean["zmp_max"] = float(max(s.zmp_max for s in steps))
+    mean["foot_length_needed"] = mean["zmp_max"] - mean["zmp_min"]  # [m] (nan without an ankle actuator)
     mean["normal_force_min"] = float(min(s.normal_force_min for s in steps))
     mean["friction_ratio_max"] = float(max(s.friction_ratio_max for s in steps))
     bad = []

@@ -302,6 +302,7 @@ def test_default_learner_ends_in_a_periodic_walking_gait(kneed, learned):
     assert m["min_toe_clearance_mid"] >= 0.8 * m["h_d"]
     assert not m["fell"] and m["trial_status"] == "ok" and m["min_toe_height_inner"] > 0
     assert m["toe_rate_t1"] < -0.04 and m["liftoff_rate"] > 0 and m["max_toe_penetration"] < 1e-3
+    assert m["normal_force_min"] > 0.1 * kneed.mass * kneed.gravity  # the ground pushes on the stance foot
     x0 = np.array(m["x0"])
     assert np.array_equal(x0[:5], X0[:5])
     # independent of the learner's own bookkeeping: the robot's impact on the learned trial

@@ -188,6 +188,7 @@ def test_dgf_plans_and_tracks_steps_on_bolt(tmp_path):
     from importlib import resources
 
     from controllers.dgf import load_plan, run_plan
+    from pinbiped.metrics import step_metrics, summary
 
     spec = (resources.files("pinbiped.urdf") / "bolt.toml").read_text().replace("ankle_actuated = false", "ankle_actuated = true")
     (tmp_path / "bolt.toml").write_text(spec)
@@ -201,6 +202,8 @@ def test_dgf_plans_and_tracks_steps_on_bolt(tmp_path):
     res = run_plan(robot, load_plan(tmp_path / "plan.toml"))
     tr = res.trajectory
     assert tr.status == "ok" and len(tr.events) == 2
+    m = summary(step_metrics(robot, tr))  # Bolt has a point foot: the ZMP says how long a foot would do
+    assert 0 < m["foot_length_needed"] == pytest.approx(m["zmp_max"] - m["zmp_min"]) and m["zmp_min"] < 0 < m["zmp_max"]
     for e, planned in zip(tr.events, (0.6, 1.2)):
         assert abs(e.t - planned) < 0.02
     assert res.steps[0]["max_tracking_error"] < 0.01
@@ -223,4 +226,5 @@ def test_ilc_learns_a_periodic_gait_on_bolt(tmp_path):
     m = r.metrics
     assert m["terminal_periodicity_error"] <= 1e-2 and m["min_toe_clearance_mid"] >= 0.8 * m["h_d"]
     assert not m["fell"] and m["trial_status"] == "ok" and m["min_toe_height_inner"] > 0 and m["step_length"] > 0.1
-    assert m["toe_rate_t1"] < 0 and m["liftoff_rate"] > 0 and m["max_toe_penetration"] < 1e-3
+    assert m["toe_rate_t1"] < 0 and m["liftoff_rate"] > 0 and m["max_toe_penetration"] < 1e-3 and m["normal_force_min"] > 0
+    assert 0 < m["foot_length_needed"] == pytest.approx(m["zmp_range"][1] - m["zmp_range"][0])
