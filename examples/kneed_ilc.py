@@ -159,6 +159,12 @@ def main() -> int:
             f"angles {m['terminal_angle_error']:.3g} rad, rates {m['terminal_rate_error']:.3g} rad/s",
         ),
         ("toe at mid-step (Fig. 6)", f">= h_d = {m['h_d']} m", f"{m['min_toe_clearance_mid']:.3f} m", "min over mid ± Δt̄/2"),
+        (
+            "stance foot: ground reaction, ZMP",
+            "flat foot (not stated)",
+            f"R_z >= {m['normal_force_min']:.0f} N, |R_x/R_z| <= {m['friction_ratio_max']:.2f}",
+            f"ZMP {m['zmp_range'][0]:.3f} .. {m['zmp_range'][1]:.3f} m: a foot {m['foot_length_needed']:.2f} m long",
+        ),
         ("step length", "-", f"{m['step_length']:.3f} m", "set by Eq. 39's angles: the robot walks toward -x as read here"),
     ]
     td = eq39_touchdown(biped, np.asarray(default.x0), learner.plant)
