@@ -72,7 +72,7 @@ class PDPlant:
             free = [cm.model.names[j] for j in range(1, cm.model.njoints) if not cm.actuated[cm.model.idx_vs[j]]]
             raise PinbipedError(
                 f"{biped.name}: the ILC learner needs every joint actuated (u conjugate to θ); unactuated: {free}"
-                " (a point foot may declare ankle_actuated = true in the spec)"
+                " (a point foot may declare ankle_actuated = true in the spec; on the command line: --ankle-torque)"
             )
         if cm.view_P.shape != (n, n):
             raise PinbipedError(f"{biped.name}: the view has {cm.view_P.shape[0]} angles for {n} joints")
