@@ -84,9 +84,9 @@ class ILCSettings:
     off at ``liftoff_rate`` [m/s] or faster just after it (weighted alike), and the ground kept
     pushing on the stance foot with at least ``normal_force`` × m g (``lam_normal`` ∫ min(0, R_z/mg -
     that)² dt on every other sample: a pinned model would otherwise pull on the ground; friction is
-    not constrained, as in the papers, and reported): with Eq. 39's
-    rates held the only periodic gaits touch down with the swing toe rising at 0.25 m/s, out of the
-    ground.
+    not constrained, as in the papers, and reported). These terms are the 'contact' part of the
+    cost. With Eq. 39's rates held the only periodic gaits touch down with the swing toe rising at
+    0.25 m/s, out of the ground.
     """
 
     kp: tuple[float, ...]
@@ -160,11 +160,12 @@ class ILCSettings:
         mode. Per angle, with m its effective inertia at x0 (1/(M⁻¹)_ii): K_P = 1.5 × the gravity
         stiffness + min(10, 900 m) (at most 30 rad/s beyond gravity), K_D = max(3, K_P/10) capped
         at damping ratio 2 (4 sqrt(K_P m)): 10 N m/rad and 3 N m s/rad on Bolt's 0.25 g m² shank
-        would need 6800 samples. x0: Eq. 39 on the paper's robot (the bundled
-        kneed biped), the spec's [initial] x0 otherwise; the measured periodic term with Levenberg-Marquardt (``optimizer='lm'``): with Eq.
-        32's estimated reference neither the 2- nor the 3-step law got closer than 0.2 to a periodic
-        gait (the estimate of ẏ_d⁻ drifts, so the cost is not even monotone). λ_h = 1e6: the cubic
-        F is flat near h_d (F² ~ (h - h_d)⁴), and the printed 10 leaves the toe at 0.013 m at mid-step.
+        would need 6800 samples. x0: Eq. 39 on the paper's robot (the bundled kneed biped), the
+        spec's [initial] x0 otherwise. The measured periodic term with Levenberg-Marquardt
+        (``optimizer='lm'``): with Eq. 32's estimated reference neither the 2- nor the 3-step law
+        got closer than 0.2 to a periodic gait (the estimate of ẏ_d⁻ drifts, so the cost is not
+        even monotone). λ_h = 1e6: the cubic F is flat near h_d (F² ~ (h - h_d)⁴), and the printed
+        10 leaves the toe at 0.013 m at mid-step.
         A robot whose spec says its swing foot passes through the ground (guard.behind = 'ignore':
         no knees, the compass) cannot clear it at mid-step: λ_h = 0 there. For the adjoint
         optimizers ('steepest', 'lbfgs') the 3-step law, Λ_y = 3000, smoothing 0.03 s and excitation
@@ -200,7 +201,8 @@ class ILCSettings:
 class LearnResult:
     """Outcome of a learning run. status: 'converged'|'done'|'stalled'|'diverged'|'fell'|'nan'|
     'interrupted'. Histories per accepted iteration: cost (total Γ̂), the three terms, ‖ỹ_d⁻ - ẏ_d⁻‖
-    [rad/s], the accepted step (K; with lm the damping μ). best: the experiment of the best iterate (its ū is ``best.ubar``)."""
+    [rad/s], the accepted step (K; with lm the damping μ). best: the experiment of the best iterate
+    (its ū is ``best.ubar``)."""
 
     status: str
     reason: str
@@ -285,10 +287,9 @@ class ILCLearner:
             self._mu, self._slow = 1e-2, 0
             self._win = self.cost.nu2 > 0
             self._sq_clear = np.sqrt(s.weights.lam_h * self.cost.nu2[self._win] * self.cost.quad[self._win])
-            ground = np.append(np.sqrt(s.weights.lam_h * self.cost.quad), [math.sqrt(s.lam_x) * s.rate_time] * 2)
-            self._sq_ground = ground if s.learn_rates else np.zeros(0)
-            lam_n = s.lam_normal if s.learn_rates else 0.0
-            self._sq_normal = np.sqrt(lam_n * 2.0 * self.cost.quad[::2])
+            # with learned rates: toe above the ground, touchdown descent and lift-off, normal force
+            self._sq_ground = np.append(np.sqrt(s.weights.lam_h * self.cost.quad), [math.sqrt(s.lam_x) * s.rate_time] * 2)
+            self._sq_normal = np.sqrt(s.lam_normal * 2.0 * self.cost.quad[::2])
             self._sq_u = np.sqrt(self.cost.quad[:, None] * self.cost.lam_u)
             self._D = math.sqrt(s.lam_x) * np.concatenate([np.ones(n), np.full(n, s.rate_time)])
 
@@ -323,26 +324,26 @@ class ILCLearner:
         state), clearance (Eq. 18), toe above the ground (with learned rates), input (Eq. 21)."""
         r_t = self._D * (np.concatenate([e.y_post, e.dy_post]) - (self.x0 if x0 is None else x0))
         r_c = self._sq_clear * penalty(e.toe[self._win], self.s.weights.h_d)
-        if self.s.learn_rates:
-            descent = max(0.0, float(self.plant.toe_rate(e.y[-1:], e.dy[-1:])[0]) + self.s.touchdown_rate)
-            lift = max(0.0, self.s.liftoff_rate - float(e.liftoff))
-            r_g = self._sq_ground * np.concatenate([np.minimum(e.toe, 0.0), [descent, lift]])
-        else:
-            r_g = self._sq_ground
-        if self.s.learn_rates:
-            Rz = self.plant.ground_force(e, 2)[:, 1] / (self.biped.mass * self.biped.gravity)
-            r_n = self._sq_normal * np.minimum(0.0, Rz - self.s.normal_force)
-        else:
-            r_n = self._sq_normal
-        return np.concatenate([r_t, r_c, r_g, r_n, (self._sq_u * e.ubar).ravel()])
+        r_u = (self._sq_u * e.ubar).ravel()
+        if not self.s.learn_rates:
+            return np.concatenate([r_t, r_c, r_u])
+        s = self.s
+        descent = max(0.0, float(self.plant.toe_rate(e.y[-1:], e.dy[-1:])[0]) + s.touchdown_rate)
+        lift = max(0.0, s.liftoff_rate - float(e.liftoff))
+        Rz = self.plant.ground_force(e, 2)[:, 1] / (self.biped.mass * self.biped.gravity)
+        r_g = self._sq_ground * np.concatenate([np.minimum(e.toe, 0.0), [descent, lift]])
+        r_n = self._sq_normal * np.minimum(0.0, Rz - s.normal_force)
+        return np.concatenate([r_t, r_c, r_g, r_n, r_u])
 
     def _terms(self, e: Experiment, ref: np.ndarray | None = None) -> dict:
         if self.s.optimizer != "lm":
             return self.cost.terms(e.ubar, e.y, self.reference() if ref is None else ref)
         r = self._residual(e)
-        k = 2 * self.biped.nq + int(self._win.sum()) + self._sq_ground.size + self._sq_normal.size
-        per, clr, inp = (0.5 * float(np.sum(part**2)) for part in (r[: 2 * self.biped.nq], r[2 * self.biped.nq : k], r[k:]))
-        return {"periodic": per, "clearance": clr, "input": inp, "total": per + clr + inp}
+        i = 2 * self.biped.nq
+        j = i + int(self._win.sum())
+        k = j + (self._sq_ground.size + self._sq_normal.size if self.s.learn_rates else 0)
+        per, clr, con, inp = (0.5 * float(np.sum(part**2)) for part in (r[:i], r[i:j], r[j:k], r[k:]))
+        return {"periodic": per, "clearance": clr, "contact": con, "input": inp, "total": per + clr + con + inp}
 
     def _cost(self, e: Experiment, ref: np.ndarray | None = None) -> float:
         if e.status == "nan":

@@ -120,9 +120,8 @@ class PDPlant:
 
     def run_batch(self, x0, ubars) -> list[Experiment]:
         """Trials from the view state ``x0`` (2n,) or one per trial (B, 2n), with the inputs
-        ``ubars`` (B, N+1, n), integrated
-        together (one ``pinocchio.abaInParallel`` call per RK4 stage); substeps as ``run`` chooses
-        them for the first input."""
+        ``ubars`` (B, N+1, n), integrated together (one ``pinocchio.abaInParallel`` call per RK4
+        stage); substeps as ``run`` chooses them, judged on the first trial."""
         n, N = self.n, self.samples
         ubars = np.asarray(ubars, dtype=float)
         if ubars.ndim != 3 or ubars.shape[1:] != (N + 1, n):
@@ -166,7 +165,8 @@ class PDPlant:
         x = np.concatenate((q, v))  # the state (q, v) stacked: one gain product per stage
         X[0] = x
         m, d, K = self._model, self._data, self._K
-        if q.ndim == 1:
+        single = q.ndim == 1
+        if single:
             aba = lambda x, tau: pin.aba(m, d, x[:n], x[n:], tau)  # noqa: E731
         else:
             pool = self.biped.pools[self.biped.contacts[self.contact].dyn_class]
@@ -186,7 +186,7 @@ class PDPlant:
                 if (i + 1) % sub == 0:
                     k = (i + 1) // sub
                     X[k] = x
-                    if q.ndim == 1:
+                    if single:
                         if not x @ x < 1e12:  # blown up (or NaN)
                             X[k:] = np.nan
                             break
@@ -242,17 +242,21 @@ class PDPlant:
         dz_dq = dz_dpsi.T @ pts.P  # (S, nq)
         return dz_dq @ self.Pinv
 
+    def _pinned(self, e: Experiment, every: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, v, τ) in pinned coordinates at every ``every``-th sample of a trial."""
+        y, dy, ubar = e.y[::every], e.dy[::every], e.ubar[::every]
+        Q, V = (y - self.c) @ self.Pinv.T, dy @ self.Pinv.T
+        return Q, V, (ubar - self.kp * self.c) @ self.P - Q @ self.Kq.T - V @ self.Kv.T
+
     def torques(self, e: Experiment) -> np.ndarray:
         """The joint torques [N m] the PD loop applied at each sample (pinned coordinates)."""
-        Q, V = (e.y - self.c) @ self.Pinv.T, e.dy @ self.Pinv.T
-        return (e.ubar - self.kp * self.c) @ self.P - Q @ self.Kq.T - V @ self.Kv.T
+        return self._pinned(e)[2]
 
     def ground_force(self, e: Experiment, every: int = 1) -> np.ndarray:
         """The ground's force on the robot at the stance contact, world (x, z) [N], at every
         ``every``-th sample."""
-        Q, V = (e.y[::every] - self.c) @ self.Pinv.T, e.dy[::every] @ self.Pinv.T
         cm = self.biped.contacts[self.contact]
-        return np.array([ground_reaction(cm, q, v, t) for q, v, t in zip(Q, V, self.torques(e)[::every])])
+        return np.array([ground_reaction(cm, q, v, t) for q, v, t in zip(*self._pinned(e, every))])
 
     def toe_rate(self, y: np.ndarray, dy: np.ndarray) -> np.ndarray:
         """Swing-contact vertical velocity [m/s] at each sample of (y, ẏ) (N+1, n)."""

@@ -1,6 +1,7 @@
 """A real robot nobody here wrote: ODRI Bolt from example-robot-data, reduced to the sagittal
 plane by the spec. The core's invariants hold on it unchanged."""
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +16,12 @@ from pinbiped.impact import extended_state, impact
 @pytest.fixture(scope="module")
 def bolt():
     return Biped.from_urdf("bolt")
+
+
+@pytest.fixture(scope="module")
+def bolt_ankle(bolt):
+    """Bolt with the papers' flat-foot torque declared at its point foot."""
+    return Biped.from_urdf("bolt", spec=replace(bolt.spec, ankle_actuated=True))
 
 
 def test_bolt_loads_by_name_reduced_to_the_plane(bolt):
@@ -181,18 +188,14 @@ def test_talos_legs_in_the_sagittal_plane(tmp_path):
     assert (tmp_path / "t.html").stat().st_size > 1_000_000
 
 
-def test_dgf_plans_and_tracks_steps_on_bolt(tmp_path):
+def test_dgf_plans_and_tracks_steps_on_bolt(bolt_ankle, tmp_path):
     """Hao et al.'s planner, unchanged, on Bolt (with the papers' ankle torque at the point foot):
     linearised about upright with gravity held, two steps of 0.6 s and a stop, touchdowns by the
     guard within 20 ms of the plan."""
-    from importlib import resources
-
     from controllers.dgf import load_plan, run_plan
     from pinbiped.metrics import step_metrics, summary
 
-    spec = (resources.files("pinbiped.urdf") / "bolt.toml").read_text().replace("ankle_actuated = false", "ankle_actuated = true")
-    (tmp_path / "bolt.toml").write_text(spec)
-    robot = Biped.from_urdf("bolt", spec=tmp_path / "bolt.toml")
+    robot = bolt_ankle
     step = "xf = [0.15, 0, -0.15, -0.15, 0, 0.6, 0, -0.6, -0.3, 0]\nduration = 0.6\n"
     (tmp_path / "plan.toml").write_text(
         "start = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0]\nQ = [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]\nR = [1, 1, 1, 1, 1]\n"
@@ -209,18 +212,13 @@ def test_dgf_plans_and_tracks_steps_on_bolt(tmp_path):
     assert res.steps[0]["max_tracking_error"] < 0.01
 
 
-def test_ilc_learns_a_periodic_gait_on_bolt(tmp_path):
+def test_ilc_learns_a_periodic_gait_on_bolt(bolt_ankle):
     """Satoh & Fujimoto's learner, unchanged, on Bolt (ankle torque at the point foot declared, as
     the papers' flat foot): from the spec's post-touchdown state, a periodic gait whose swing foot
     clears h_d at mid-step and lands ahead."""
-    from importlib import resources
-
     from controllers.ilc import ILCLearner, ILCSettings
 
-    spec = (resources.files("pinbiped.urdf") / "bolt.toml").read_text().replace("ankle_actuated = false", "ankle_actuated = true")
-    (tmp_path / "bolt.toml").write_text(spec)
-    robot = Biped.from_urdf("bolt", spec=tmp_path / "bolt.toml")
-    r = ILCLearner(robot, ILCSettings.default(robot)).run(40)
+    r = ILCLearner(bolt_ankle, ILCSettings.default(bolt_ankle)).run(40)
     c = r.cost_history
     assert r.status in ("done", "converged") and all(b < a for a, b in zip(c, c[1:]))
     m = r.metrics
