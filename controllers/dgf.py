@@ -632,7 +632,17 @@ def run_plan(biped: Biped, spec: PlanSpec, samples: int = 100, switch: str = "gu
     u_eq = holding_input(biped, 0)  # zero for the compass: the paper's inputs are unchanged
     A, B = linearize(biped, 0, u_eq=u_eq)
     if len(spec.R) != B.shape[1] or len(spec.Q) != 2 * n:
-        raise PinbipedError(f"plan weights: Q needs {2 * n} and R {B.shape[1]} diagonal entries")
+        cm = biped.contacts[0]
+        inputs = [cm.model.names[j] for j in range(1, cm.model.njoints) if cm.actuated[cm.model.idx_vs[j]]]
+        fix = (
+            "; the stance contact has no torque: declare `ankle_actuated = true` in the spec (the papers' flat foot)"
+            if not cm.actuated[0] and len(spec.R) == B.shape[1] + 1
+            else ""
+        )
+        raise PinbipedError(
+            f"plan weights: Q needs {2 * n} and R {B.shape[1]} diagonal entries (the inputs of {biped.name}: {', '.join(inputs) or 'none'}),"
+            f" the plan gives {len(spec.Q)} and {len(spec.R)}{fix}; or give --plan FILE.toml with weights for this robot"
+        )
     bad = [i + 1 for i, st in enumerate(spec.steps) if len(st.xf) != 2 * n]
     if bad:
         raise PinbipedError(f"plan step(s) {bad}: xf needs {2 * n} numbers for {biped.name}")

@@ -72,6 +72,11 @@ class VPDW(Controller):
 
     def __init__(self, biped: Biped, params: VPDWParams | list[VPDWParams] = VPDWParams()):
         check_compass_like(biped)
+        if not all(cm.actuated.all() for cm in biped.contacts):
+            raise PinbipedError(
+                f"VPDW drives the stance ankle and the hip (Asano & Luo's u1, u2); {biped.name} has no torque at its stance "
+                "contact: declare `ankle_actuated = true` in its spec (the papers' flat foot), then its ZMP says how long a foot it needs"
+            )
         self.biped = biped
         self.params = [params] if isinstance(params, VPDWParams) else list(params)
         self.coef = [quintic(p.theta_h, p.t_set) for p in self.params]

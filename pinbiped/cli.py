@@ -45,11 +45,11 @@ def _updates(text: str) -> int:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def _progress(total: int, unit: str, quiet: bool):
+def _progress(total: int | None, unit: str, quiet: bool, desc: str | None = None):
     """A progress bar on stderr for runs longer than a second (none with --json)."""
     from tqdm import tqdm
 
-    return tqdm(total=total, unit=unit, disable=quiet, delay=1.0, leave=False, file=sys.stderr)
+    return tqdm(total=total, unit=unit, desc=desc, disable=quiet, delay=1.0, leave=False, file=sys.stderr)
 
 
 def _print_json(obj) -> None:
@@ -370,14 +370,20 @@ def cmd_view(args) -> int:
 
 
 def _walk_biped(args, path: str, tr):
-    """The robot a saved walk was walked on (``--robot`` overrides): its recorded URDF and slope, and
-    the ankle torque ``learn ilc --ankle-torque`` added (recorded in the walk's metadata)."""
+    """The robot a saved walk was walked on (``--robot`` overrides): its recorded URDF and slope, its
+    recorded spec when no spec stands beside that URDF (``pinbiped init --out elsewhere/``), and the
+    ankle torque ``learn ilc --ankle-torque`` added (recorded in the walk's metadata)."""
     from dataclasses import replace
 
     from .robot import Biped, walk_robot
 
     robot = args.robot or walk_robot(tr.robot, tr.urdf or tr.meta.get("urdf", ""), path)
-    biped = Biped.from_urdf(robot, slope=tr.slope)
+    spec = None
+    if not args.robot and tr.spec and Path(robot).suffix == ".urdf" and not Path(robot).with_suffix(".toml").exists():
+        if not Path(tr.spec).is_file():
+            raise PinbipedError(f"spec {tr.spec} recorded in {path} not found (and none beside {robot}); give --robot")
+        spec = tr.spec
+    biped = Biped.from_urdf(robot, spec=spec, slope=tr.slope)
     if tr.meta.get("ankle_actuated") and not biped.spec.ankle_actuated:
         biped = Biped.from_urdf(robot, spec=replace(biped.spec, ankle_actuated=True), slope=tr.slope)
     return biped
@@ -753,6 +759,90 @@ def cmd_learn(args) -> int:
     return 0 if res.status in (LearnStatus.DONE, LearnStatus.CONVERGED) else 1
 
 
+def _powered(biped, *, slope, speed, progress, checkpoint):
+    """A powered gait by optimisation (``pinbiped.controllers.gait_opt``), as ``walk`` asks for it."""
+    from pinbiped.controllers.gait_opt import find_powered_gait
+
+    gait = find_powered_gait(biped, slope=slope, speed=speed, progress=progress, checkpoint=checkpoint)
+    return "optimised", gait.controller(biped), gait.x0, gait.contact
+
+
+def _virtual_gravity(biped, phi):
+    """Asano & Luo's virtual gravity in its general form (``pinbiped.controllers.virtual_gravity``)."""
+    from pinbiped.controllers.virtual_gravity import VirtualGravity
+
+    return VirtualGravity(biped, phi)
+
+
+def cmd_walk(args) -> int:
+    """From a URDF to a gait walked in the simulator: passive limit cycle, else a powered gait."""
+    from .validate import output_folder
+    from .viz.scene import gait_scene, recording_visualizer, write_html
+    from .walk import NoGait, walk
+
+    from .walk import check_request
+
+    check_request(args.steps, args.slope, args.speed)  # before any work
+    out = output_folder(args.out or f"{Path(args.robot).stem}_walk", "--out")
+    checkpoint = out / "search.npz" if args.resume or out.exists() else None
+    try:
+        with _progress(None, "try", args.json, "searching a gait") as search, _progress(args.steps, "step", args.json) as bar:
+            w = walk(
+                args.robot,
+                slope=args.slope,
+                speed=args.speed,
+                steps=args.steps,
+                powered=_powered,
+                virtual=_virtual_gravity,
+                progress=bar,
+                search_progress=search,
+                checkpoint=checkpoint,
+            )
+    except NoGait as exc:
+        if args.json:
+            _print_json({"robot": args.robot, "kind": None, "status": "no_gait", "reason": str(exc), "steps": 0})
+        print(f"pinbiped: {exc}", file=sys.stderr)
+        return 1
+    try:
+        out.mkdir(exist_ok=True)
+    except OSError as exc:
+        raise PinbipedError(f"cannot make --out folder {out}: {exc.strerror}") from None
+    npz = w.trajectory.save(out / "walk.npz")
+    vis = recording_visualizer()
+    info = gait_scene(vis, [(w.biped, w.trajectory)], camera="follow")
+    for line in filter(None, info["mesh_notes"]):
+        print(line, file=sys.stderr)
+    html = write_html(vis, out / "walk.html", f"{w.biped.name}: {w.kind} gait")
+    doc = {**w.summary(), "walk": str(npz), "html": str(html)}
+    if args.json:
+        _print_json(doc)
+    else:
+        for n in w.notes:
+            print(f"walk: {n}", file=sys.stderr)
+        h = w.honesty
+        print(f"{w.biped.name}: {w.kind} gait on slope {w.slope:g} rad, {w.steps} steps ({w.status})")
+        rows = [
+            ["period [s]", w.period],
+            ["step length [m]", w.step_length],
+            ["speed [m/s]", w.speed],
+            ["max |multiplier|", doc["max_abs_multiplier"] if doc["max_abs_multiplier"] is not None else "-"],
+            ["friction ratio max", h["friction_ratio_max"]],
+            ["normal force min [N]", h["normal_force_min"]],
+            ["lowest swing foot [m]", h["min_swing_height"]],
+        ]
+        if h["zmp_range"] is not None:
+            sole = f" (sole {h['sole'][0]:+.3f} .. {h['sole'][1]:+.3f})" if h["sole"] else " (point foot)"
+            rows.append(["ZMP range [m]", f"{h['zmp_range'][0]:+.4f} .. {h['zmp_range'][1]:+.4f}{sole}"])
+            rows.append(["foot length needed [m]", h["foot_length_needed"]])
+        for name, tau in h["peak_torque"].items():
+            lim = h["effort_limit"].get(name)
+            rows.append([f"peak torque {name} [N m]", f"{tau:.4g}" + (f" of {lim:g}" if lim else " (no limit given)")])
+        print(_table(rows, ["quantity", "value"]))
+        print("multipliers: " + (", ".join(f"{complex(*z):.4g}" for z in doc["multipliers"]) or "-"))
+        print(f"walk written to {npz}; viewer page {html}")
+    return 0 if w.status == "ok" else 1
+
+
 def cmd_demo(args) -> int:
     """Asano & Luo's VPDW gait on the bundled compass (Table I): numbers, figures, viewer page."""
 
@@ -907,6 +997,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="spec path, or a folder for URDF_STEM.toml (default: beside the URDF, same stem)")
     p.add_argument("--force", action="store_true", help="overwrite an existing spec")
     p.set_defaults(func=cmd_init)
+
+    p = sub.add_parser("walk", help="find a gait for a robot (passive limit cycle, else powered) and walk it: DIR/walk.npz, DIR/walk.html")
+    p.add_argument("robot", help="bundled robot name or a .urdf path (its spec is written by init when none stands beside it)")
+    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: ROBOT_walk)")
+    p.add_argument(
+        "--slope", type=float, default=None, help="ground slope [rad] (default: scan 0.01..0.1 for a passive gait, level when powered)"
+    )
+    p.add_argument("--speed", type=float, default=None, help="walking speed [m/s] of a powered gait (default: the optimiser's)")
+    p.add_argument("--steps", type=_count, default=20, help="steps to walk, 10..100000 (default 20)")
+    p.add_argument("--resume", action="store_true", help="continue a powered search from DIR/search.npz")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_walk)
 
     p = sub.add_parser("check", help="load a robot, validate it and print its summary")
     p.add_argument("robot", help="bundled robot name or a .urdf path with its .toml spec beside it")

@@ -20,7 +20,6 @@ spheres, other planes). Then, in the zero pose of the canonical model:
 
 from __future__ import annotations
 
-import itertools
 import math
 import re
 from pathlib import Path
@@ -28,48 +27,10 @@ from pathlib import Path
 import numpy as np
 
 from .errors import PinbipedError
+from .sides import mirror_pairs
 from .urdf_read import read_urdf, zero_pose
 
-FOOT_WORDS = ("foot", "toe", "sole", "ankle")
-SIDES = [
-    ("left", "right"),
-    ("Left", "Right"),
-    ("LEFT", "RIGHT"),
-    ("FL", "FR"),
-    ("HL", "HR"),
-    ("l_", "r_"),
-    ("L_", "R_"),
-    ("_l", "_r"),
-    ("_L", "_R"),
-    ("_a", "_b"),
-    ("_A", "_B"),
-]
 DEFAULT_SLOPE = 0.05  # [rad] a passive walker needs a downhill
-
-
-def _mirror(name: str, names: set[str]) -> str | None:
-    for a, b in SIDES:
-        for x, y in ((a, b), (b, a)):
-            if x in name:
-                other = name.replace(x, y, 1)
-                if other in names and other != name:
-                    return other
-    for x, y in (("L", "R"), ("R", "L"), ("l", "r"), ("r", "l")):  # LHipPitch / RHipPitch, lleg / rleg
-        if name.startswith(x) and len(name) > 1 and (name[1].isupper() or name[1] in "_-"):
-            other = y + name[1:]
-            if other in names:
-                return other
-    return None
-
-
-def _mirror_pairs(names: set[str]) -> list[list[str]]:
-    out, seen = [], set()
-    for n in sorted(names):
-        m = _mirror(n, names)
-        if m and n not in seen and m not in seen:
-            out.append([n, m])
-            seen |= {n, m}
-    return out
 
 
 class _Tree:
@@ -208,46 +169,76 @@ def _view(tree: _Tree, stance: str, swing: str | None, nbodies: int) -> tuple[li
     return names, segs
 
 
-def guess_spec(urdf_path: str | Path) -> dict:
-    """The starter spec as a dict (what ``init`` writes); no start-state search (see ``write_spec``)."""
-    reading = read_urdf(str(urdf_path))
-    robot, root = reading.urdf.robot, reading.root
+def _neutral(j) -> float:
+    """A locked joint's value [rad]: 0, or the nearest limit when 0 is outside them."""
+    lim = j.limit
+    lo = -math.inf if lim is None or lim.lower is None else float(lim.lower)
+    hi = math.inf if lim is None or lim.upper is None else float(lim.upper)
+    return float(min(max(0.0, lo), hi)) if lo <= hi else 0.0
+
+
+def _path_joints(robot, a: str, b: str) -> list[str]:
+    """The joints on the tree path between links a and b."""
+    parent = {j.child: j for j in robot.joints}
+
+    def up(n):
+        out = [n]
+        while out[-1] in parent:
+            out.append(parent[out[-1]].parent)
+        return out
+
+    pa, pb = up(a), up(b)
+    top = next(n for n in pa if n in pb)
+    return [parent[n].name for n in pa[: pa.index(top)] + pb[: pb.index(top)]]
+
+
+def _is_pitch_joint(j) -> bool:
+    axis = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+    axis = axis / np.linalg.norm(axis)  # canonical frames: the local axis is the world axis at the zero pose
+    return abs(abs(axis[1]) - 1.0) <= 1e-9 and j.type in ("revolute", "continuous")
+
+
+def locked_pose(reading, feet: tuple[str, ...], lock: dict[str, float] | None = None) -> tuple[dict[str, float], list]:
+    """([reduction]: joint -> locked value [rad], the joints that stay). With two feet the pitch joints
+    on the legs (the tree path from foot to foot) stay and every other joint is locked at a neutral
+    in-limit value (arms, head, fingers, torso, hip roll and yaw); a mimic joint follows its master's
+    value. Without feet (a wheel) every joint off the plane is locked at 0. ``lock``: more joints
+    to lock, at the values given."""
+    robot = reading.urdf.robot
     movable = [j for j in robot.joints if j.type != "fixed"]
-    reduction, planar_joints = {}, []
-    for j in movable:
-        axis = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
-        axis = axis / np.linalg.norm(axis)  # canonical frames: the local axis is the world axis at the zero pose
-        if abs(abs(axis[1]) - 1.0) > 1e-9 or j.type not in ("revolute", "continuous"):
-            reduction[j.name] = 0.0
-        else:
-            planar_joints.append(j)
+    legs = set(_path_joints(robot, *feet)) if len(feet) == 2 else {j.name for j in movable}
+    reduction = {j.name: _neutral(j) for j in movable if j.name not in legs or not _is_pitch_joint(j)}
+    reduction.update(lock or {})
+    for name, (master, mult, offset) in getattr(reading, "mimic", {}).items():
+        if name in reduction:
+            reduction[name] = mult * reduction.get(master, 0.0) + offset
     mass = {link.name: (link.inertial.mass or 0.0) if link.inertial is not None else 0.0 for link in robot.links}
 
     def subtree_mass(n: str) -> float:
         return mass[n] + sum(subtree_mass(j.child) for j in robot.joints if j.parent == n)
 
-    for j in list(planar_joints):  # a joint moving no mass would make the mass matrix singular: lock it
-        if subtree_mass(j.child) <= 0.0:
-            reduction[j.name] = 0.0
-            planar_joints.remove(j)
+    kept = []
+    for j in movable:  # a joint moving no mass would make the mass matrix singular: lock it
+        if j.name not in reduction and subtree_mass(j.child) <= 0.0:
+            reduction[j.name] = _neutral(j)
+        elif j.name not in reduction:
+            kept.append(j)
+    return reduction, kept
+
+
+def guess_spec(urdf_path: str | Path, lock: dict[str, float] | None = None) -> dict:
+    """The starter spec as a dict (what ``init`` writes); no start-state search (see ``write_spec``).
+    ``lock``: joints to lock besides those off the legs' plane (at the values given)."""
+    reading = read_urdf(str(urdf_path))
+    robot, root = reading.urdf.robot, reading.root
+    reduction, planar_joints = locked_pose(reading, reading.feet, lock)
     tree = _Tree(robot, root, set(reduction))
-    parents = {j.parent for j in robot.joints}
     by_name = {j.name: j for j in robot.joints}
-    leaves = [n for n in tree.links if n not in parents]
-    soles = [n for n in tree.links if "sole" in n.lower()]
-    spheres = [n for n in reading.sphere_contacts if not n.endswith("_sole")]
-    feet = [n for n in leaves if any(w in n.lower() for w in FOOT_WORDS)]
-    cands = soles or spheres or feet or leaves
-    if planar_joints:  # a walker: the lowest candidates (the feet), one per body
-        zmin = min(tree.pos[c][2] for c in cands)
-        span = max(p[2] for p in tree.pos.values()) - zmin
-        low = [c for c in cands if tree.pos[c][2] - zmin <= 0.02 * max(span, 1e-9)]
-        per_body: dict[str, str] = {}
-        for c in low:
-            per_body.setdefault(tree.body[c], c)
-        contacts = list(per_body.values())
-    else:
-        contacts = cands
+    if reading.feet:
+        contacts = list(reading.feet)
+    else:  # no leg (a wheel): its collision spheres, else its leaf links
+        parents = {j.parent for j in robot.joints}
+        contacts = [n for n in reading.sphere_contacts if not n.endswith("_sole")] or [n for n in tree.links if n not in parents]
     if not contacts:
         raise PinbipedError(f"{urdf_path}: no contact found (no collision sphere, sole or leaf link); add a collision sphere at each foot")
     tnames = set(reading.transmitted)
@@ -259,7 +250,7 @@ def guess_spec(urdf_path: str | Path) -> dict:
     else:
         actuated = [j.name for j in planar_joints]
     name_set = set(tree.links) | {j.name for j in robot.joints}
-    mirror = _mirror_pairs(name_set)
+    mirror = mirror_pairs(name_set)
     zmin = min(tree.pos[c][2] for c in contacts)
     root_height = tree.pos[root][2] - zmin
     # knees: movable joints on the path between the two feet other than the one(s) at the hip
@@ -314,124 +305,44 @@ def guess_spec(urdf_path: str | Path) -> dict:
         "behind": behind,
     }
     spec["initial"] = {"contact": contacts[0], "slope": DEFAULT_SLOPE}
+    soles = {c: list(reading.soles[c]) for c in contacts if c in reading.soles}
+    if soles:  # a flat foot: a torque at the contact within the sole (its ZMP between heel and toe)
+        spec["ankle_actuated"] = True
+        spec["soles"] = soles
     if reduction:
         spec["reduction"] = reduction
     return spec
 
 
-def find_start(urdf_path: str | Path, spec: dict) -> tuple[list[float] | None, str]:
-    """A start state (view coordinates) from which the robot, passive on the spec's slope, takes at
-    least one step: legs split symmetrically just after a touchdown, every body turning forward
-    (the swing leg with them, back or still), else falling forward onto a swing foot lifted by its
-    knee. All candidates run as one batch; the first in that order that steps is taken. A robot
-    with knees (``knee_joints``) gets the passive kneed gait instead when there is a stable one
-    (``find_kneed_gait``). Returns (x0 or None, message)."""
-    from .robot import Biped
-    from .simulate import simulate_batch
-    from .spec import parse_spec
+def find_start(urdf_path: str | Path, spec: dict, progress=None) -> tuple[list[float] | None, str, dict[str, float]]:
+    """The start state (view coordinates) of the robot's passive gait (``passive_gait.search``: its
+    slope, its contact and, for a robot with knee stops, the knees lockable are set in ``spec``).
+    Without one, a standing posture (legs split, at rest) and a message saying why. Returns (x0 or
+    None, message, the knees found: joint -> stop [rad])."""
+    from .passive_gait import knee_joints, search, standing
 
-    try:
-        biped = Biped.from_urdf(urdf_path, spec=parse_spec(spec, "starter spec"))
-    except PinbipedError as exc:
-        return None, f"the starter spec does not load yet: {exc}"
     if "view" not in spec:
-        return None, "no [view] could be made: give x0 in the pinned coordinates"
-    names = spec["view"]["names"]
-    n = len(names)
-    n_swing = sum(name.startswith("theta_swing") for name in names)
-    # (sign, swing-rate factor, split, rate, knee bend)
-    together = itertools.product((1.0,), (1.0,), (0.2, 0.15, 0.25, 0.1, 0.3), (1.0, 0.8, 1.3, 0.6, 1.6), (0.0,))
-    apart = itertools.product((1.0,), (-1.0, 0.0), (0.2, 0.1, 0.3), (1.0, 1.5, 0.6), (0.0,)) if names != ["theta"] else ()
-    falling = itertools.product((-1.0,), (0.0, -1.0, 1.0), (0.3, 0.2), (0.5, 1.0), (-0.3, -0.6)) if n_swing > 1 else ()
-    cands, X = [], []
-    for sign, k, alpha, omega, bend in itertools.chain(together, apart, falling):
-        x = np.zeros(2 * n)
-        for i, name in enumerate(names):
-            swing = name.startswith("theta_swing")
-            x[i] = -sign * alpha if name.startswith("theta_stance") or name == "theta" else sign * alpha if swing else 0.0
-            if swing and name != f"theta_swing_{n_swing - 1}":  # below the swing hip: the knee bent
-                x[i] += bend
-            x[n + i] = k * omega if swing else omega
-        if names == ["theta"]:
-            x[0] = -math.pi / len(spec["contacts"])  # a wheel: half a spoke angle behind
-        cands.append((sign, k, alpha, omega, bend))
-        X.append(x)
-    knees = knee_joints(urdf_path, spec)
-    if knees:
-        found = find_kneed_gait(urdf_path, spec, knees)
-        if found is not None:
-            return found
-    c0 = biped.contact_index(spec["initial"]["contact"])
+        return None, "no [view] could be made: give x0 in the pinned coordinates", {}
     try:
-        with np.errstate(all="ignore"):  # a candidate may blow up: it then just does not step
-            runs = simulate_batch(biped, None, np.array(X), contacts=c0, steps=1, t_max=3.0)
+        knees = knee_joints(urdf_path, spec)
+        found = search(urdf_path, spec, knees, progress=progress)
     except PinbipedError as exc:
-        return None, f"no start state found: the passive runs failed ({exc})"
-    for (sign, k, alpha, omega, bend), x, tr in zip(cands, X, runs):
-        if tr.n_steps >= 1:
-            how = "just after a touchdown" if sign > 0 else f"falling forward onto the swing foot (knee bent {bend} rad)"
-            return [round(float(v), 6) for v in x], (
-                f"start state takes a step: {how}, legs split by {alpha} rad, turning at {omega} rad/s (swing leg {k:+g} times that)"
-            )
-    return None, f"no start state of {len(X)} tried takes a passive step on slope {biped.slope}: give x0 yourself"
-
-
-def knee_joints(urdf_path: str | Path, spec: dict) -> dict[str, float]:
-    """Knees for a spec's ``lockable`` table: joints with a URDF limit at 0 (the straight leg's stop),
-    the other limit finite, one on each leg (the stance knee of every contact). {} if there are none
-    or they do not pair up."""
-    from .robot import Biped
-    from .spec import parse_spec
-
-    robot = read_urdf(str(urdf_path)).urdf.robot
-    knees = {}
-    for j in robot.joints:
-        lim = j.limit
-        if j.type != "revolute" or j.name in spec.get("reduction", {}) or lim is None or lim.lower is None or lim.upper is None:
-            continue
-        lo, hi = float(lim.lower), float(lim.upper)
-        if math.isfinite(lo) and math.isfinite(hi) and hi > lo and (abs(lo) < 1e-9 or abs(hi) < 1e-9):
-            knees[j.name] = 0.0
-    if not knees:
-        return {}
-    try:
-        locks = Biped.from_urdf(urdf_path, spec=parse_spec({**spec, "lockable": knees}, "starter spec")).locks
-    except PinbipedError:
-        return {}
-    ok = all(bin(locks.standing(c)).count("1") == 1 for c in range(len(spec["contacts"])))
-    return knees if ok else {}
-
-
-def find_kneed_gait(urdf_path: str | Path, spec: dict, knees: dict[str, float]) -> tuple[list[float], str] | None:
-    """With the knees lockable (``lockable = knees``), the passive kneed gait on the spec's slope:
-    straight legs split just after a heel strike, the stance leg turning forward and the swing leg
-    slower (``gait_search``: a batch of guesses, then Newton on the return map). Sets the spec's
-    start contact to the gait's; (x0, message) or None if no stable gait is found."""
-    from .gait_search import search_gait
-    from .robot import Biped
-    from .spec import parse_spec
-
-    biped = Biped.from_urdf(urdf_path, spec=parse_spec({**spec, "lockable": knees}, "starter spec"))
-    names = spec["view"]["names"]
-    n = len(names)
-    X = []
-    for alpha, omega, k in itertools.product((0.2, 0.25, 0.15, 0.3), (1.1, 1.0, 1.25), (0.5, 0.2, 0.8)):
-        x = np.zeros(2 * n)
-        for i, name in enumerate(names):
-            swing = name.startswith("theta_swing")
-            x[i] = alpha if swing else -alpha if name.startswith("theta_stance") else 0.0
-            x[n + i] = k * omega if swing else omega
-        X.append(x)
-    try:
-        fp = search_gait(biped, None, np.array(X), biped.contact_index(spec["initial"]["contact"]), steps=4, tries=2)
-    except PinbipedError:  # no stable gait near the guesses (FixedPointError) or a robot that cannot walk
-        return None
-    spec["initial"]["contact"] = spec["contacts"][fp.contact]
-    line = "lockable = { " + ", ".join(f"{k} = {v}" for k, v in knees.items()) + " }"
-    lam = np.abs(fp.multipliers).max()
-    return [round(float(v), 12) for v in fp.x], (
-        f"knees {', '.join(knees)} (a URDF limit at 0): the start state is the passive kneed gait with them lockable"
-        f" (|multipliers| up to {lam:.3f}); add the spec line `{line}` to walk it (without it the knees are free)"
+        return None, f"the starter spec does not load yet: {exc}", {}
+    if found.gait is None:
+        why = f"no passive gait: {found.why}; the start state stands (run `pinbiped walk` for a powered gait)"
+        return standing(urdf_path, spec), why, knees
+    g = found.gait
+    spec["initial"]["slope"] = g.slope
+    spec["initial"]["contact"] = spec["contacts"][g.fixed_point.contact]
+    if g.lockable:
+        spec["lockable"] = g.lockable
+    lam = float(np.abs(g.fixed_point.multipliers).max())
+    kneed = f", knees {', '.join(g.lockable)} lockable (a stop at their straight pose)" if g.lockable else ""
+    return (
+        [round(float(v), 12) for v in g.fixed_point.x],
+        f"the start state is the passive gait on slope {g.slope:g} rad{kneed}: period {g.period:.6g} s, step {g.step_length:.4g} m,"
+        f" |multipliers| up to {lam:.3f}",
+        knees,
     )
 
 
@@ -448,14 +359,29 @@ def write_spec(urdf_path: str | Path, out: str | Path | None = None, force: bool
     spec = guess_spec(urdf_path)
     if Path(urdf_path).resolve().parent != out.resolve().parent:
         spec["urdf"] = str(Path(urdf_path).resolve())
-    x0, msg = find_start(urdf_path, spec)
+    x0, msg, knees = find_start(urdf_path, spec)
     if x0 is not None:
         spec["initial"]["x0"] = x0
+    text = tomli_w.dumps(spec)
+    if "lockable" in spec:
+        text = text.replace("\n[lockable]\n", f"\n{_KNEES}[lockable]\n", 1)
+    elif knees:
+        line = "lockable = { " + ", ".join(f"{k} = {v!r}" for k, v in knees.items()) + " }"
+        text += f"\n{_KNEES}# not locked here: no passive gait walks with them locked; for a passive kneed walk add\n# {line}\n"
+    if "soles" in spec:
+        text = text.replace("\n[soles]\n", f"\n{_SOLES}[soles]\n", 1)
     header = (
         "# Starter spec from `pinbiped init` (every key: see the README's robot-spec section). Check the\n"
         "# contacts, actuated joints, mirror pairs and [reduction] (joints locked for the sagittal plane),\n"
         "# then run `pinbiped check` on the URDF.\n"
         f"# init: {msg}\n"
     )
-    write_text_atomically(out, header + tomli_w.dumps(spec))
+    write_text_atomically(out, header + text)
     return out, [msg]
+
+
+_KNEES = (
+    "# knees (a URDF stop at the straight leg): a knee reaching its stop strikes plastically and locks while\n"
+    "# its leg stands, and is released when the leg swings\n"
+)
+_SOLES = "# flat feet: [heel, toe] along x from the contact point [m]; the ankle torque keeps the ZMP between them\n"

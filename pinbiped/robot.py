@@ -446,7 +446,8 @@ class Biped:
     pools: one ``pinocchio.ModelPool`` per dynamics
     class. mass: total mass [kg]. notes: what tolerant reading changed (``urdf_read``).
     urdf_sha256: hash of the URDF file's text (saved walks carry it). joint_limits: URDF position
-    limits (lower, upper) [rad] of the movable joints that have finite ones.
+    limits (lower, upper) [rad] of the movable joints that have finite ones. spec_path: absolute path
+    of the spec file loaded ('' when a ``RobotSpec`` was given; saved walks carry it).
     """
 
     name: str
@@ -463,6 +464,7 @@ class Biped:
     urdf_sha256: str = ""
     joint_limits: dict[str, tuple[float, float]] = field(default_factory=dict)
     locks: JointLocks | None = field(repr=False, default=None)
+    spec_path: str = ""
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -486,18 +488,21 @@ class Biped:
         if gravity is not None:
             gravity = validate.number("gravity [m/s^2] (a magnitude)", gravity, 0.0)
         urdf_path, spec_path = _resolve(str(robot))
+        loaded = ""  # the spec file read, if any
         if spec is None:
             spec = load_spec(spec_path)
+            loaded = str(Path(spec_path).resolve())
         elif not isinstance(spec, RobotSpec):
             spec_path = Path(spec)
             spec = load_spec(spec)
+            loaded = str(spec_path.resolve())
         if urdf_path is None or (spec.urdf is not None and not Path(str(robot)).suffix == ".urdf"):
             urdf_path = _spec_urdf(spec, Path(spec_path))
         reading = read_urdf(str(urdf_path))
         _check_inertials(reading.urdf)
         gravity = spec.gravity if gravity is None else gravity  # 0.0 is zero gravity, not "the spec's"
         b = cls._build(reading.urdf, spec, str(urdf_path), spec.slope if slope is None else slope, gravity)
-        return replace(b, notes=reading.notes, urdf_sha256=reading.text_sha256)
+        return replace(b, notes=reading.notes, urdf_sha256=reading.text_sha256, spec_path=loaded)
 
     def load_urdf(self):
         """The robot's URDF as used here (planar reduction applied), parsed by yourdfpy."""

@@ -25,6 +25,7 @@ _TOP_KEYS = {
     "urdf",
     "lockable",
     "joint_stops",
+    "soles",
 }
 _GUARD_KEYS = {"min_step_time", "min_step_length", "max_step_time", "fall_frame", "fall_height", "behind"}
 _BEHIND = ("fall", "ignore")
@@ -67,6 +68,8 @@ class RobotSpec:
     lockable: joint name -> stop angle [rad] in the URDF's sense (knees): reaching the stop is a
     plastic joint strike, the joint then stays locked while its leg stands and is released when its
     leg swings. joint_stops: joints whose URDF limits are stops (the same joint-strike event).
+    soles: contact -> (heel, toe) [m], a flat foot's ends along x from its contact point (heel <= 0
+    <= toe): the ZMP must stay between them; a contact not listed is a point foot.
     """
 
     name: str
@@ -87,6 +90,7 @@ class RobotSpec:
     urdf: str | None = None
     lockable: dict[str, float] = field(default_factory=dict)
     joint_stops: tuple[str, ...] = ()
+    soles: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     def mirrored(self, name: str) -> str:
         """The name that the left/right symmetry swaps with ``name`` (itself if none)."""
@@ -205,6 +209,21 @@ def _table(data: dict, key: str, source: str) -> dict[str, float]:
     return {k: _number(v, f"{source}: {key}.{k}") for k, v in table.items()}
 
 
+def _soles(data: dict, source: str, contacts: tuple[str, ...] | None) -> dict[str, tuple[float, float]]:
+    table = data.get("soles", {})
+    _need(isinstance(table, dict), f"{source}: soles", f"expected a table of contact = [heel, toe], got {table!r}")
+    out = {}
+    for k, v in table.items():
+        where = f"{source}: soles.{k}"
+        if contacts is not None:
+            _need(k in contacts, where, f"'{k}' is not a contact; contacts: {list(contacts)}")
+        _need(isinstance(v, list) and len(v) == 2, where, f"expected [heel, toe] in metres, got {v!r}")
+        heel, toe = (_number(x, where) for x in v)
+        _need(heel <= 0.0 <= toe, where, f"needs heel <= 0 <= toe (ends along x from the contact point), got [{heel}, {toe}]")
+        out[k] = (heel, toe)
+    return out
+
+
 def _ankle(data: dict, source: str) -> bool:
     ankle = data.get("ankle_actuated", False)
     _need(isinstance(ankle, bool), f"{source}: ankle_actuated", f"expected true or false, got {ankle!r}")
@@ -236,6 +255,7 @@ def parse_spec(data: dict, source: str = "spec") -> RobotSpec:
     actuated = part(lambda: _names(data.get("actuated", []), f"{source}: actuated"), ())
     lockable = part(lambda: _table(data, "lockable", source), {})
     joint_stops = part(lambda: _names(data.get("joint_stops", []), f"{source}: joint_stops"), ())
+    soles = part(lambda: _soles(data, source, contacts), {})
     if problems:
         raise SpecProblems(problems)
     return RobotSpec(
@@ -257,6 +277,7 @@ def parse_spec(data: dict, source: str = "spec") -> RobotSpec:
         urdf=str(data["urdf"]) if "urdf" in data else None,
         lockable=lockable,
         joint_stops=joint_stops,
+        soles=soles,
     )
 
 

@@ -96,7 +96,9 @@ class Trajectory:
     stance_x: world x of the stance contact [m]. At a touchdown there are two samples at the same t
     (pre and post, as at a joint strike). status: a ``Status`` ('ok', 'fell', 'invalid_impact',
     'error'); reason says why. urdf: absolute path of the URDF walked; urdf_sha256: hash of its
-    text. Give the ``Biped`` as ``robot`` and both are taken from it (``robot`` then holds its name).
+    text; spec: absolute path of the spec file it was loaded with ('' for none: a ``RobotSpec``
+    object, or a file saved before walks recorded it). Give the ``Biped`` as ``robot`` and the three
+    are taken from it (``robot`` then holds its name).
     joint_events: joint strikes and unlocks in order; locked: per sample, the bit mask of the spec's
     lockable joints held at their stops (None: the robot has none).
     """
@@ -118,11 +120,14 @@ class Trajectory:
     urdf_sha256: str = ""
     joint_events: tuple[JointEvent, ...] = ()
     locked: np.ndarray | None = None
+    spec: str = ""
 
     def __post_init__(self):
         robot = self.robot
-        if not isinstance(robot, str):  # a Biped: its name, its URDF's absolute path and text hash
+        if not isinstance(robot, str):  # a Biped: its name, its URDF's absolute path and text hash, its spec file
             object.__setattr__(self, "robot", robot.name)
+            if not self.spec:
+                object.__setattr__(self, "spec", robot.spec_path)
             if not self.urdf:
                 object.__setattr__(self, "urdf", str(Path(robot.urdf_path).resolve()))
             if not self.urdf_sha256:
@@ -175,6 +180,7 @@ class Trajectory:
             "n_events": len(self.events),
             "urdf": self.urdf,
             "urdf_sha256": self.urdf_sha256,
+            "spec": self.spec,
             "n_joint_events": len(self.joint_events),
             "format": "pinbiped-trajectory-1",
         }
@@ -228,6 +234,7 @@ class Trajectory:
                 urdf_sha256=header.get("urdf_sha256", ""),
                 joint_events=tuple(joint_events),
                 locked=arrays.get("locked"),
+                spec=header.get("spec", ""),
             )
         except (KeyError, IndexError, TypeError, ValueError, AttributeError) as exc:
             raise PinbipedError(f"{where}: not a complete pinbiped trajectory (missing or short entry {exc})") from None

@@ -2,12 +2,25 @@
 
 What is accepted and how it is read (each change is reported in ``Reading.notes``):
 
-- a default XML namespace on ``<robot>`` is stripped;
-- ``lower``/``upper`` limits of ``Inf``/``-Inf`` mean unlimited (a revolute joint becomes continuous);
-  other non-finite limit values are dropped; an ``<inertial>`` without ``<inertia>`` (a point mass)
-  or without ``<mass>`` gets zeros; unnamed materials get a name, empty ``<texture/>`` is dropped;
-- a root ``floating`` or ``planar`` joint, or a chain of prismatic/revolute joints from a massless
-  root (the usual ways to write a floating base), is removed: pinbiped pins at the contacts itself;
+- a default XML namespace on ``<robot>`` is stripped, a prefix never declared (``drake:``) declared;
+  numbers separated by commas are read, a ``<visual>``/``<collision>`` without geometry dropped;
+- limits as Drake reads them: a side missing, ``Inf``/``-Inf`` or NaN is unlimited; unlimited on
+  both sides a revolute joint is continuous (so is a revolute without ``<limit>``, RABBIT's); limited
+  on one side (Drake's knee, ``<limit lower="0"/>``) it is revolute, that side kept and the other at
+  +-1e3 rad; a continuous joint with limits is revolute with them (Drake honours them); a missing or
+  infinite ``effort``/``velocity`` bounds nothing (1e9);
+- an ``<inertial>`` without ``<inertia>`` (a point mass) or without ``<mass>`` gets zeros; unnamed
+  materials get a name, empty ``<texture/>`` is dropped; a ``world`` link named by a joint but not
+  declared (Drake) is declared;
+- ``<transmission>`` in the ros_control, ROS-1/pr2 and Drake forms names its joints
+  (``Reading.transmitted``); ``<mimic>`` is kept (``Reading.mimic``); ``<dynamics>``, Drake's
+  ``<force_element><torsional_spring>`` and Gazebo's ``springStiffness`` are read into
+  ``Reading.passive`` (pinbiped does not model them; ``pinbiped check`` lists them);
+- a floating base written into the file is removed (pinbiped pins at the contacts itself): from the
+  root, through fixed joints, a ``floating`` or ``planar`` joint, a chain of prismatic/revolute
+  joints through massless links, or one unactuated pin about the robot's joint axis, with the
+  ground/world bodies above it (massless, named world/ground/..., or above a ``world`` link) even
+  when a toolchain gave them mass; a robot rooted at its pelvis is kept whole;
 - a collision sphere gives a contact link ``<link>_contact`` (``_contact_k`` for several): at its
   centre for radius 0, else at its lowest point in the zero pose (rolling is not modelled);
 - a robot drawn in another plane is turned so that the common axis of its movable joints (or, with
@@ -29,7 +42,7 @@ import logging
 import math
 import os
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -100,14 +113,205 @@ def build_model(xml: str, where: str, root_joint=None):
 # ---------------------------------------------------------------------- text
 
 
-def _clean_text(raw: bytes, where: str, notes: list[str]) -> tuple[str, list[str]]:
-    """The URDF text with the tolerated oddities fixed, and the joints named by transmissions."""
+_UNLIMITED = 1e3  # [rad] (or m) the open side of a one-sided limit
+_NO_BOUND = "1e9"  # effort or velocity that bounds nothing
+_VECTOR_ATTRS = ("xyz", "rpy", "rgba", "size", "scale")
+
+
+@dataclass
+class _TextFacts:
+    """What the text stage learned beyond the cleaned text: joints named by transmissions, the
+    effort each joint's ``<limit>`` declares in the file (None: none), and passive joint elements."""
+
+    transmitted: list[str] = field(default_factory=list)
+    has_transmissions: bool = False
+    efforts: dict[str, float | None] = field(default_factory=dict)
+    passive: dict[str, dict[str, float]] = field(default_factory=dict)
+
+
+def _parse_xml(raw: bytes, where: str, notes: list[str]):
+    """The XML tree; prefixes used without a declaration (``drake:`` in files Drake reads) declared."""
+    import re
+
     from lxml import etree
 
+    declared = []
+    for _ in range(16):
+        try:
+            root = etree.fromstring(raw)
+            break
+        except etree.XMLSyntaxError as exc:
+            m = re.search(r"Namespace prefix (\w[\w.-]*) (?:on|for) \S+ is not defined", str(exc))
+            head = re.search(rb"<robot\b", raw)
+            if m is None or head is None or m.group(1) in declared:
+                raise PinbipedError(f"{where}: malformed XML ({exc})") from None
+            declared.append(m.group(1))
+            raw = raw[: head.end()] + f' xmlns:{m.group(1)}="urn:undeclared:{m.group(1)}"'.encode() + raw[head.end() :]
+    else:  # pragma: no cover - 16 undeclared prefixes
+        raise PinbipedError(f"{where}: malformed XML (too many undeclared namespace prefixes)")
+    if declared:
+        notes.append(f"undeclared namespace prefix(es) {declared} read as extensions")
+    return root
+
+
+def _number(text: str | None, what: str, where: str) -> float | None:
+    if text is None:
+        return None
     try:
-        root = etree.fromstring(raw)
-    except etree.XMLSyntaxError as exc:
-        raise PinbipedError(f"{where}: malformed XML ({exc})") from None
+        return float(text)
+    except ValueError:
+        raise PinbipedError(f"{where}: {what}={text!r}>: not a number (write a number, or Inf for none)") from None
+
+
+def _clean_limits(joint, where: str, notes: list[str], facts: _TextFacts) -> None:
+    """Limits as urdfdom wants them: effort and velocity present (no bound when missing or
+    infinite), a side given as missing or +-Inf unlimited; a joint limited on one side only keeps
+    that side (revolute, the other side at +-_UNLIMITED); unlimited on both, it is continuous."""
+    from lxml import etree
+
+    name, kind = joint.get("name"), joint.get("type")
+    lims = joint.findall("limit")
+    for extra in lims[1:]:
+        joint.remove(extra)
+    lim = lims[0] if lims else None
+    if lim is None:
+        if kind == "revolute":
+            joint.set("type", "continuous")
+            notes.append(f"joint '{name}': revolute without <limit> read as unlimited (continuous)")
+        elif kind == "prismatic":
+            etree.SubElement(joint, "limit", lower=f"{-_UNLIMITED:g}", upper=f"{_UNLIMITED:g}", effort=_NO_BOUND, velocity=_NO_BOUND)
+            notes.append(f"joint '{name}': prismatic without <limit> read as unlimited (+-{_UNLIMITED:g} m)")
+        return
+    values = {a: _number(lim.get(a), f"joint '{name}' <limit {a}", where) for a in ("lower", "upper", "effort", "velocity")}
+    facts.efforts[name] = values["effort"]
+    filled = []
+    for attr in ("effort", "velocity"):
+        v = values[attr]
+        if v is None or not math.isfinite(v):
+            lim.set(attr, _NO_BOUND)
+            filled.append(f"{attr} {'missing' if v is None else 'non-finite'}")
+    lo, hi = values["lower"], values["upper"]
+    lo = lo if lo is not None and math.isfinite(lo) else None  # missing, +-Inf or NaN: that side unlimited
+    hi = hi if hi is not None and math.isfinite(hi) else None
+    if filled:
+        notes.append(f"joint '{name}': <limit> {', '.join(filled)}: read as no bound")
+    if kind not in ("revolute", "continuous", "prismatic"):
+        return
+    given = [a for a in ("lower", "upper") if lim.get(a) is not None]
+    if lo is None and hi is None:
+        for attr in ("lower", "upper"):
+            lim.attrib.pop(attr, None)
+        if kind == "revolute":
+            joint.set("type", "continuous")
+        elif kind == "prismatic":
+            lim.set("lower", f"{-_UNLIMITED:g}")
+            lim.set("upper", f"{_UNLIMITED:g}")
+        if given or kind == "revolute":
+            how = f"{'/'.join(given)} non-finite" if given else "lower/upper missing"
+            notes.append(f"joint '{name}': limit {how}, read as unlimited")
+        return
+    if lo is not None and hi is not None:
+        if kind == "continuous":
+            joint.set("type", "revolute")
+            notes.append(f"joint '{name}': continuous with limits {lo:g} .. {hi:g}: read as revolute (the limits kept)")
+        return
+    if lo is None:  # the open side at -+_UNLIMITED, or that far beyond a finite side past it
+        lo, kept, open_side = (-_UNLIMITED if hi > -_UNLIMITED else hi - _UNLIMITED), f"upper {hi:g}", "lower"
+    else:
+        hi, kept, open_side = (_UNLIMITED if lo < _UNLIMITED else lo + _UNLIMITED), f"lower {lo:g}", "upper"
+    lim.set("lower", repr(lo))
+    lim.set("upper", repr(hi))
+    if kind == "continuous":
+        joint.set("type", "revolute")
+    notes.append(f"joint '{name}': one-sided limit: {kept} kept, {open_side} unlimited (written as {lo if open_side == 'lower' else hi:g})")
+
+
+_DYNAMICS_ATTRS = (("damping", "damping"), ("friction", "friction"), ("spring_stiffness", "stiffness"), ("spring_reference", "rest"))
+
+
+def _passive_elements(root, notes: list[str]) -> dict[str, dict[str, float]]:
+    """Springs, dampers and friction on joints: ``<dynamics damping friction>`` (and the SDFormat
+    ``spring_stiffness``/``spring_reference``), Drake's ``<force_element><torsional_spring>``,
+    Gazebo's ``<gazebo reference><springStiffness>``. joint -> {stiffness, rest, damping, friction}."""
+    out: dict[str, dict[str, float]] = {}
+    bad = []
+
+    def put(joint, key, text, what):
+        if joint is None or text is None:
+            return
+        try:
+            v = float(text)
+        except ValueError:
+            bad.append(f"{what}={text!r} on '{joint}'")
+            return
+        if not math.isfinite(v):
+            bad.append(f"{what}={text!r} on '{joint}'")
+            return
+        out.setdefault(joint, {"stiffness": 0.0, "rest": 0.0, "damping": 0.0, "friction": 0.0})[key] = v
+
+    for joint in root.findall("joint"):
+        for dyn in joint.findall("dynamics"):
+            for attr, key in _DYNAMICS_ATTRS:
+                put(joint.get("name"), key, dyn.get(attr), f"<dynamics {attr}>")
+    for fe in root.iter("force_element"):
+        for spring in fe:
+            if not isinstance(spring.tag, str):
+                continue
+            if spring.tag == "torsional_spring":
+                for j in spring.findall("joint"):
+                    put(j.get("name"), "stiffness", spring.get("stiffness"), "<torsional_spring stiffness>")
+                    put(j.get("name"), "rest", spring.get("rest_angle", "0"), "<torsional_spring rest_angle>")
+            else:
+                notes.append(f"<force_element name={fe.get('name')!r}> <{spring.tag}> not read (only torsional springs on joints are)")
+    for gz in root.iter("gazebo"):
+        ref = gz.get("reference")
+        for tag, key in (("springStiffness", "stiffness"), ("springReference", "rest")):
+            el = gz.find(tag)
+            if el is not None:
+                put(ref, key, (el.text or "").strip(), f"<gazebo><{tag}>")
+    if bad:
+        notes.append(f"passive joint elements that are not numbers ignored: {', '.join(bad)}")
+    return {j: v for j, v in out.items() if any(v[k] != 0.0 for k in ("stiffness", "damping", "friction"))}
+
+
+def _clean_transmissions(root, facts: _TextFacts) -> None:
+    """Every ``<transmission>`` form read for the joints it names (ros_control, ROS-1/pr2 and Drake
+    forms; joint name as attribute or text; actuators with or without names), normalised so that
+    yourdfpy reads it."""
+    from lxml import etree
+
+    for k, tr in enumerate(root.iter("transmission")):
+        facts.has_transmissions = True
+        if not tr.get("name"):
+            tr.set("name", f"transmission_{k}")
+        for j in list(tr):
+            if not isinstance(j.tag, str):
+                continue
+            if j.tag in ("joint", "flexJoint", "rollJoint", "gap_joint"):
+                name = j.get("name") or (j.text or "").strip()
+                if name:
+                    facts.transmitted.append(name)
+                if j.tag != "joint" or not name:
+                    tr.remove(j)
+                elif not j.get("name"):
+                    j.set("name", name)
+                    j.text = None
+            elif j.tag in ("actuator", "leftActuator", "rightActuator"):
+                if j.tag != "actuator":
+                    j.tag = "actuator"
+                if not j.get("name"):
+                    j.set("name", f"{tr.get('name')}_actuator")
+                for red in j.findall("mechanicalReduction"):  # yourdfpy cannot write it back
+                    j.remove(red)
+        if tr.find("actuator") is None and tr.find("joint") is not None:
+            etree.SubElement(tr, "actuator", name=f"{tr.get('name')}_actuator")
+
+
+def _clean_text(raw: bytes, where: str, notes: list[str]) -> tuple[str, _TextFacts]:
+    """The URDF text with the tolerated oddities fixed, and what the text says beyond the model."""
+    from lxml import etree
+
+    root = _parse_xml(raw, where, notes)
     if not isinstance(root.tag, str):
         raise PinbipedError(f"{where}: no <robot> element")
     if root.tag.startswith("{"):
@@ -120,32 +324,42 @@ def _clean_text(raw: bytes, where: str, notes: list[str]) -> tuple[str, list[str
         raise PinbipedError(f"{where}: the document's root is <{root.tag}>, not <robot>")
     if not root.get("name"):
         root.set("name", Path(where).stem if where != "URDF text" else "robot")
+    facts = _TextFacts()
+    commas = set()
+    for el in root.iter():
+        if isinstance(el.tag, str):
+            for attr in _VECTOR_ATTRS:
+                v = el.get(attr)
+                if v is not None and "," in v:
+                    el.set(attr, v.replace(",", " "))
+                    commas.add(attr)
+    if commas:
+        notes.append(f"numbers separated by commas in {sorted(commas)} attributes read as space-separated")
+    empty = []
+    for link in root.findall("link"):
+        for kind in ("visual", "collision"):
+            for g in link.findall(kind):
+                geom = g.find("geometry")
+                if geom is None or not any(isinstance(c.tag, str) for c in geom):
+                    link.remove(g)
+                    empty.append(f"{link.get('name')}/{kind}")
+    if empty:
+        notes.append(f"<visual>/<collision> without a geometry dropped: {empty}")
+    declared = {link.get("name") for link in root.findall("link")}
+    named = {el.get("link") for j in root.findall("joint") for el in (j.find("parent"), j.find("child")) if el is not None}
+    if "world" in named and "world" not in declared:
+        root.insert(0, etree.Element("link", name="world"))
+        notes.append("link 'world' named by a joint but not declared: declared (as Drake reads it)")
     for joint in root.findall("joint"):
-        for lim in joint.findall("limit"):
-            dropped = []
-            for attr in ("lower", "upper", "effort", "velocity"):
-                text = lim.get(attr)
-                if text is None:
-                    continue
-                try:
-                    value = float(text)
-                except ValueError:
-                    raise PinbipedError(
-                        f"{where}: joint '{joint.get('name')}' <limit {attr}={text!r}>: not a number (write a number, or Inf for none)"
-                    ) from None
-                if not math.isfinite(value):
-                    if attr in ("lower", "upper"):
-                        del lim.attrib[attr]
-                    else:
-                        lim.set(attr, "1e9")  # no effort or velocity bound
-                    dropped.append(attr)
-            if dropped:
-                kind = joint.get("type")
-                if kind == "revolute" and ({"lower", "upper"} & set(dropped)):
-                    joint.set("type", "continuous")
-                    for attr in ("lower", "upper"):
-                        lim.attrib.pop(attr, None)
-                notes.append(f"joint '{joint.get('name')}': non-finite limit {'/'.join(dropped)} read as unlimited")
+        _clean_limits(joint, where, notes, facts)
+        for mimic in joint.findall("mimic"):
+            for attr in ("multiplier", "offset"):
+                v = _number(mimic.get(attr), f"joint '{joint.get('name')}' <mimic {attr}", where)
+                if v is not None and not math.isfinite(v):
+                    raise PinbipedError(f"{where}: joint '{joint.get('name')}' <mimic {attr}={mimic.get(attr)!r}>: must be a finite number")
+            if not mimic.get("joint"):
+                joint.remove(mimic)
+                notes.append(f"joint '{joint.get('name')}': <mimic> without a joint ignored")
     for link in root.findall("link"):
         for inertial in link.findall("inertial"):
             if inertial.find("mass") is None:
@@ -160,12 +374,9 @@ def _clean_text(raw: bytes, where: str, notes: list[str]) -> tuple[str, list[str
         for tex in mat.findall("texture"):
             if not tex.get("filename"):
                 mat.remove(tex)
-    transmitted = []
-    for tr in root.iter("transmission"):
-        for j in tr.findall("joint"):
-            if j.get("name"):
-                transmitted.append(j.get("name"))
-    return etree.tostring(root, encoding="unicode"), transmitted
+    _clean_transmissions(root, facts)
+    facts.passive = _passive_elements(root, notes)
+    return etree.tostring(root, encoding="unicode"), facts
 
 
 def _parse(text: str, where: str):
@@ -229,41 +440,105 @@ def _origin(x) -> np.ndarray:
     return np.eye(4) if x is None else np.asarray(x, dtype=float)
 
 
-def _strip_base(robot, root: str, notes: list[str]) -> tuple[str, np.ndarray, tuple[str, ...]]:
-    """Remove a floating base written into the file. Returns (new root, its world pose, removed joints)."""
+_GROUND_NAMES = ("world", "ground", "floor", "map", "odom", "terrain", "plane", "ground_plane", "environment")
+
+
+def _ground_named(name: str) -> bool:
+    n = name.lower()
+    return n in _GROUND_NAMES or (n.endswith("_link") and n[:-5] in _GROUND_NAMES)
+
+
+def _strip_base(robot, root: str, notes: list[str], actuated=lambda j: False) -> tuple[str, np.ndarray, tuple[str, ...]]:
+    """Remove a floating base written into the file, and the ground or world bodies above it.
+    Returns (new root, its world pose, removed joints).
+
+    From the root, through links with one child joint each: fixed joints, then a ``floating`` or
+    ``planar`` joint, a prismatic chain (prismatic x, z, pitch through massless links), or one
+    unactuated (``actuated(joint)`` false) revolute/continuous joint about the robot's most common
+    joint axis: a pin to the world. The links above a prismatic chain or a pin must be massless or
+    ground bodies (named world, ground, ..., or above a ``world`` link); above a floating or planar
+    joint nothing is the robot. With none of these, ground bodies welded at the root are removed.
+    A robot rooted at its pelvis (two legs below it: two child joints) is never touched."""
     links = {link.name: link for link in robot.links}
+    poses = zero_pose(robot, root)
 
     def child_joints(name):
         return [j for j in robot.joints if j.parent == name]
 
+    def subtree(name):
+        out, stack = [], [name]
+        while stack:
+            n = stack.pop()
+            out.append(n)
+            stack.extend(j.child for j in child_joints(n))
+        return out
+
+    def world_axis(j):
+        return _snap(poses[j.child][:3, :3] @ _axis(j))
+
+    def about_robot_axis(j) -> bool:
+        below = set(subtree(j.child))
+        others = [world_axis(k) for k in robot.joints if k.parent in below and k.type in ("revolute", "continuous")]
+        if not others:
+            return True
+        groups: list[list[np.ndarray]] = []
+        for a in others:
+            for g in groups:
+                if _parallel(a, g[0]):
+                    g.append(a)
+                    break
+            else:
+                groups.append([a])
+        best = max(len(g) for g in groups)
+        return any(_parallel(world_axis(j), g[0]) for g in groups if len(g) == best)
+
+    def base_chain(top: str) -> list:
+        path, n = [], top
+        while len(child_joints(n)) == 1 and child_joints(n)[0].type == "fixed":
+            path.append(child_joints(n)[0])
+            n = path[-1].child
+        above = [top] + [j.child for j in path]  # the links above the first movable joint
+        world_at = max((i for i, a in enumerate(above) if a.lower() == "world"), default=-1)
+
+        def ground(i: int) -> bool:
+            return _ground_named(above[i]) or i <= world_at
+
+        ground_ok = all(_mass(links[a]) == 0 or ground(i) for i, a in enumerate(above))
+        kids = child_joints(n)
+        if len(kids) == 1:
+            j = kids[0]
+            if j.type in BASE_TYPES:
+                return path + [j]
+            if j.type == "prismatic" and ground_ok:  # a prismatic/revolute chain through massless links
+                chain, m = [], n
+                while True:
+                    ks = child_joints(m)
+                    if len(ks) != 1 or ks[0].type not in ("prismatic", "revolute", "continuous"):
+                        break
+                    chain.append(ks[0])
+                    m = ks[0].child
+                    if _mass(links[m]) > 0:
+                        break
+                if chain:
+                    return path + chain
+            if (
+                j.type in ("revolute", "continuous")
+                and ground_ok
+                and not actuated(j)
+                and about_robot_axis(j)
+                and sum(_mass(links[x]) for x in subtree(j.child)) > 0
+            ):
+                return path + [j]
+        k = 0
+        while k < len(path) and ground(k):
+            k += 1
+        return path[:k]
+
     removed_j, removed_l = [], []
     pose = np.eye(4)
     while True:
-        kids = child_joints(root)
-        if _mass(links[root]) > 0 or len(kids) != 1:
-            break
-        j = kids[0]
-        if j.type in BASE_TYPES:
-            chain = [j]
-        elif j.type == "prismatic":  # prismatic/revolute chain through massless links
-            chain, n = [], root
-            while True:
-                ks = child_joints(n)
-                if len(ks) != 1 or ks[0].type not in ("prismatic", "revolute", "continuous"):
-                    break
-                chain.append(ks[0])
-                n = ks[0].child
-                if _mass(links[n]) > 0:
-                    break
-            if not chain:
-                break
-        elif j.type == "fixed" and (
-            root.lower() in ("world", "map", "ground")
-            or child_joints(j.child)[:1]
-            and any(k.type in BASE_TYPES + ("prismatic",) for k in child_joints(j.child))
-        ):
-            chain = [j]
-        else:
+        chain = base_chain(root)
+        if not chain:
             break
         for k in chain:
             pose = pose @ _origin(k.origin)
@@ -273,7 +548,11 @@ def _strip_base(robot, root: str, notes: list[str]) -> tuple[str, np.ndarray, tu
     if removed_j:
         robot.joints = [j for j in robot.joints if j.name not in removed_j]
         robot.links = [link for link in robot.links if link.name not in removed_l]
-        notes.append(f"floating base in the file removed (pinbiped pins at the contacts): joints {removed_j}, links {removed_l}")
+        heavy = ", ".join(f"{n} {_mass(links[n]):g} kg" for n in removed_l if _mass(links[n]) > 0)
+        notes.append(
+            f"floating base in the file removed (pinbiped pins at the contacts): joints {removed_j}, links {removed_l}"
+            + (f"; their mass is a ground/world body's, not the robot's ({heavy})" if heavy else "")
+        )
     return root, pose, tuple(removed_j)
 
 
@@ -328,13 +607,41 @@ def _sphere_points(robot) -> list[tuple[str, np.ndarray, float]]:
     return out
 
 
-def _turn(robot, poses, spheres, notes) -> np.ndarray:
-    """The rotation T (new world = T old world) that puts the motion plane's normal on y."""
-    axes = []
-    for j in robot.joints:
-        if j.type in ("revolute", "continuous"):
-            axes.append(_snap(poses[j.child][:3, :3] @ _axis(j)))
-    y, z = np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 1.0])
+def _joint_vote(robot, poses, near: np.ndarray | None = None) -> np.ndarray | None:
+    """The revolute axis in the zero pose closest to ``near`` (the legs' lateral axis) within 25°,
+    else the most common one (a planar model's one pitch axis), or None."""
+    axes = [_snap(poses[j.child][:3, :3] @ _axis(j)) for j in robot.joints if j.type in ("revolute", "continuous")]
+    groups: list[list[np.ndarray]] = []
+    for a in axes:
+        for g in groups:
+            if _parallel(a, g[0]):
+                g.append(a)
+                break
+        else:
+            groups.append([a])
+    if not groups:
+        return None
+    if near is not None:  # of the axes within 25° of the lateral axis, the most common
+        close = [g for g in groups if abs(g[0] @ near) >= math.cos(math.radians(25.0))]
+        if close:
+            g = max(close, key=lambda g: (len(g), abs(g[0] @ near)))
+            return g[0] if g[0] @ near > 0 else -g[0]
+    best = max(len(g) for g in groups)
+    tied = [g[0] for g in groups if len(g) == best]
+    return next((a for a in tied if _parallel(a, _Y)), tied[0])
+
+
+_Y, _Z = np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 1.0])
+
+
+def _turn(robot, root, poses, spheres, notes) -> np.ndarray:
+    """The rotation T (new world = T old world) that puts the walking plane's normal on y, up on z
+    and forward on x: the normal is the legs' lateral axis (``plane.lateral_axis``), else the common
+    axis of the joints, else the normal of the plane holding the contacts and the mass; forward
+    from the knees or the feet (``plane.forward_hint``)."""
+    from .feet import find_feet, foot_reach
+    from .plane import forward_hint, lateral_axis
+
     mass_pts = [(poses[link.name] @ _origin(link.inertial.origin))[:3, 3] for link in robot.links if _mass(link) > 0]
     masses = [_mass(link) for link in robot.links if _mass(link) > 0]
     com = np.average(mass_pts, axis=0, weights=masses) if masses else np.zeros(3)
@@ -343,30 +650,27 @@ def _turn(robot, poses, spheres, notes) -> np.ndarray:
     else:
         parents = {j.parent for j in robot.joints}
         contacts = [poses[link.name][:3, 3] for link in robot.links if link.name not in parents]
-    if axes:
-        groups: list[list[np.ndarray]] = []
-        for a in axes:
-            for g in groups:
-                if _parallel(a, g[0]):
-                    g.append(a)
-                    break
-            else:
-                groups.append([a])
-        best = max(len(g) for g in groups)
-        tied = [g[0] for g in groups if len(g) == best]
-        normal = next((a for a in tied if _parallel(a, y)), tied[0])
+    lateral, how = lateral_axis(robot, poses)
+    normal = _joint_vote(robot, poses, lateral)
+    if lateral is None:
+        how = "plane normal from the joints' common axis" if normal is not None else ""
+    elif normal is None or abs(normal @ lateral) < math.cos(math.radians(25.0)):
+        normal = _snap(lateral)
     else:
+        how += ", along the leg joints' axis"
+    if normal is None:
         pts = np.array(contacts + [com])
         if len(pts) < 3:
             return np.eye(3)
         _, s, vt = np.linalg.svd(pts - pts.mean(axis=0))
         if s[1] <= 1e-9 * max(s[0], 1e-300):
             return np.eye(3)  # all on a line: any plane holds them; keep the file's
-        normal = _snap(vt[2])
-    if _parallel(normal, y):
-        return np.eye(3)
-    if abs(normal @ z) <= _AXIS_SNAP:  # up stays the file's z: turn about z
-        up = z
+        normal, how = _snap(vt[2]), "plane normal from the contacts and the mass"
+    if abs(normal @ _Z) <= _AXIS_SNAP:  # up stays the file's z
+        up = _Z
+    elif abs(normal @ _Z) < 0.5:  # a plane near the vertical: up is the file's z, put into it
+        up = _Z - (_Z @ normal) * normal
+        up = up / np.linalg.norm(up)
     else:
         up = com - (np.mean(contacts, axis=0) if contacts else com)
         if np.linalg.norm(up) <= 1e-9 and contacts:
@@ -375,19 +679,20 @@ def _turn(robot, poses, spheres, notes) -> np.ndarray:
             return np.eye(3)  # the mass stands above the contacts along z: up is the file's z, the joints are off-plane
         up = up - (up @ normal) * normal
         up = _snap(up / np.linalg.norm(up))
-    x_old = np.array([1.0, 0.0, 0.0])
-    best_T, best_score = None, -np.inf
-    for n in (normal, -normal):
-        x_new = np.cross(n, up)
-        T = np.array([x_new, n, up])  # rows: the new axes in old coordinates
-        score = x_new @ x_old
-        if score > best_score + 1e-12:
-            best_T, best_score = T, score
+    ident = np.array([np.cross(normal, up), normal, up])
+    feet = find_feet(robot, root, poses, ident)
+    forward, why = forward_hint(robot, poses, _axis, [f.link for f in feet], foot_reach(feet, robot, poses), normal, up)
+    if forward is None:
+        forward = np.cross(normal, up) * (1.0 if np.cross(normal, up) @ np.array([1.0, 0.0, 0.0]) >= -1e-12 else -1.0)
+    n = normal if np.cross(normal, up) @ forward > 0 else -normal
+    T = np.array([np.cross(n, up), n, up])  # rows: the new axes in old coordinates
+    if np.allclose(T, np.eye(3), atol=1e-12):
+        return np.eye(3)
     notes.append(
-        f"robot drawn in another plane: turned so that {np.round(normal, 6).tolist()} (motion-plane normal) becomes y and "
-        f"{np.round(up, 6).tolist()} becomes up (z)"
+        f"robot drawn in another plane or facing -x ({how}; {why}): turned so that {np.round(n, 6).tolist()} (the plane normal) becomes y, "
+        f"{np.round(up, 6).tolist()} up (z) and {np.round(T[0], 6).tolist()} forward (x)"
     )
-    return best_T
+    return T
 
 
 def _add_sphere_contacts(robot, poses, spheres, T, notes) -> tuple[str, ...]:
@@ -445,6 +750,79 @@ def _add_sphere_contacts(robot, poses, spheres, T, notes) -> tuple[str, ...]:
     return tuple(added)
 
 
+def _add_foot_contacts(robot, poses, feet, T, notes) -> tuple[tuple[str, ...], dict[str, tuple[float, float]], tuple[str, ...]]:
+    """A contact link at each foot's point (parallel to pinbiped's world), unless a sole/foot frame of
+    the file already sits there. Returns (links added, soles, the feet's contact links)."""
+    yourdfpy = import_holding_sigint("yourdfpy")
+
+    names = {link.name for link in robot.links} | {j.name for j in robot.joints}
+    added, soles, used = [], {}, []
+    for f in feet:
+        name = f.frame
+        if name is None:
+            name = f"{f.link}_{'sole' if f.is_sole else 'contact'}"
+            while name in names:
+                name += "_"
+            names.add(name)
+            origin = np.eye(4)
+            origin[:3, :3] = poses[f.link][:3, :3].T @ T.T
+            origin[:3, 3] = poses[f.link][:3, :3].T @ (f.point - poses[f.link][:3, 3])
+            robot.links.append(yourdfpy.Link(name=name))
+            robot.joints.append(yourdfpy.Joint(name=f"{name}_joint", type="fixed", parent=f.link, child=name, origin=origin))
+            poses[name] = poses[f.link] @ origin
+            added.append(name)
+        used.append(name)
+        shapes = next(lk for lk in robot.links if lk.name == f.link).collisions
+        if any(
+            c.geometry is not None
+            and (c.geometry.cylinder is not None or (c.geometry.sphere is not None and (c.geometry.sphere.radius or 0) > 0))
+            for c in shapes
+        ):
+            notes.append(f"foot '{name}': the lowest point of a round shape in the zero pose; rolling is not modelled")
+        if f.is_sole:
+            soles[name] = (round(float(f.heel), 6), round(float(f.toe), 6))
+    kinds = [
+        f"{n} ({'sole ' + format(soles[n][0], '+.3f') + '..' + format(soles[n][1], '+.3f') + ' m' if n in soles else 'point'})"
+        for n in used
+    ]
+    notes.append(f"feet from the lowest geometry of each leg: {', '.join(kinds)}")
+    return tuple(added), soles, tuple(used)
+
+
+def _add_body_point(robot, root: str, poses, T, notes) -> None:
+    """A frame ``<root>_com`` at the root body's centre of mass when every frame of that body (its
+    welded links, the joints on it) sits at its origin in the walking plane: a torso with its hips at
+    its origin (RABBIT) has no second point for its angle otherwise."""
+    yourdfpy = import_holding_sigint("yourdfpy")
+
+    body, grew = {root}, True
+    while grew:
+        more = {j.child for j in robot.joints if j.type == "fixed" and j.parent in body}
+        grew = not more <= body
+        body |= more
+    frames = [poses[n][:3, 3] for n in body] + [poses[j.child][:3, 3] for j in robot.joints if j.parent in body]
+    o = T @ poses[root][:3, 3]
+    if any(np.hypot(*((T @ p) - o)[[0, 2]]) > 0.01 for p in frames):
+        return
+    links = {link.name: link for link in robot.links}
+    masses = [(_mass(links[n]), (poses[n] @ _origin(links[n].inertial.origin))[:3, 3]) for n in body if _mass(links[n]) > 0]
+    if not masses:
+        return
+    com = sum(m * p for m, p in masses) / sum(m for m, _ in masses)
+    if np.hypot(*((T @ com) - o)[[0, 2]]) <= 0.01:
+        return
+    name = f"{root}_com"
+    while name in links or any(j.name == name for j in robot.joints):
+        name += "_"
+    origin = np.eye(4)
+    origin[:3, :3] = poses[root][:3, :3].T @ T.T
+    origin[:3, 3] = poses[root][:3, :3].T @ (com - poses[root][:3, 3])
+    robot.links.append(yourdfpy.Link(name=name))
+    robot.joints.append(yourdfpy.Joint(name=f"{name}_joint", type="fixed", parent=root, child=name, origin=origin))
+    poses[name] = poses[root] @ origin
+    notes.append(f"frame '{name}' added at {root}'s centre of mass: its frames all sit at its origin (the angle of '{root}' is measured to it)")
+
+
 def _is_pitch(R: np.ndarray) -> bool:
     return abs(R[1, 1] - 1.0) <= 1e-9 and np.abs(R[1, [0, 2]]).max() <= 1e-9 and np.abs(R[[0, 2], 1]).max() <= 1e-9
 
@@ -473,6 +851,30 @@ def _canonical(robot, poses, T) -> None:
             geom.origin = S_inv @ _origin(geom.origin)
 
 
+def _actuated(facts: _TextFacts, joint: str) -> bool:
+    if facts.has_transmissions:
+        return joint in facts.transmitted
+    return (facts.efforts.get(joint) or 0.0) > 0.0
+
+
+def _joint_facts(robot, facts: _TextFacts, notes: list[str]) -> tuple[dict, dict, dict]:
+    """(mimic, passive, efforts) of the joints left after the base is removed."""
+    names = {j.name for j in robot.joints}
+    mimic = {}
+    for j in robot.joints:
+        if j.mimic is None:
+            continue
+        if j.mimic.joint not in names or j.mimic.joint == j.name:
+            notes.append(f"joint '{j.name}': <mimic joint='{j.mimic.joint}'> names no other joint: read as an independent joint")
+            j.mimic = None
+            continue
+        mult = 1.0 if j.mimic.multiplier is None else float(j.mimic.multiplier)
+        mimic[j.name] = (j.mimic.joint, mult, float(j.mimic.offset or 0.0))
+    passive = {n: dict(v) for n, v in facts.passive.items() if n in names}
+    efforts = {n: v for n, v in facts.efforts.items() if n in names}
+    return mimic, passive, efforts
+
+
 # ---------------------------------------------------------------------- entry points
 
 
@@ -482,9 +884,16 @@ class Reading:
 
     urdf: the yourdfpy URDF (canonical: link frames parallel to the world in the zero pose).
     root: its root link. notes: what was changed on reading, for ``pinbiped check``.
-    removed_base: joints of a floating base removed. sphere_contacts: contact links added from
-    collision spheres. transmitted: joints named by ``<transmission>`` elements. turn: the rotation
-    (3x3) from the file's world to pinbiped's. text_sha256: hash of the file's text.
+    removed_base: joints of a floating base removed. sphere_contacts: contact links added (at the
+    feet, or at a wheel's collision spheres). feet: the two feet's contact links (``feet.find_feet``),
+    soles: contact link -> (heel, toe) [m] along x from it, for a foot that is a sole.
+    transmitted: joints named by ``<transmission>`` elements. turn: the rotation (3x3) from the
+    file's world to pinbiped's. text_sha256: hash of the file's text.
+    mimic: joint -> (master joint, multiplier, offset) of ``<mimic>`` joints (kept as joints).
+    passive: joint -> {"stiffness" [N m/rad], "rest" [rad], "damping" [N m s/rad], "friction" [N m]}
+    of the joints with springs, dampers or friction in the file (not modelled by pinbiped).
+    efforts: joint -> the effort its ``<limit>`` declares in the file (None: none; inf kept).
+    has_transmissions: the file has ``<transmission>`` elements (then they say what is actuated).
     """
 
     urdf: object
@@ -495,6 +904,42 @@ class Reading:
     transmitted: tuple[str, ...] = ()
     turn: np.ndarray = field(default_factory=lambda: np.eye(3))
     text_sha256: str = ""
+    feet: tuple[str, ...] = ()
+    soles: dict[str, tuple[float, float]] = field(default_factory=dict)
+    mimic: dict[str, tuple[str, float, float]] = field(default_factory=dict)
+    passive: dict[str, dict[str, float]] = field(default_factory=dict)
+    efforts: dict[str, float | None] = field(default_factory=dict)
+    has_transmissions: bool = False
+
+    def actuated_in_file(self, joint: str) -> bool:
+        """Whether the file drives the joint: named by a transmission when it has any, else by a
+        ``<limit>`` with an effort > 0."""
+        if self.has_transmissions:
+            return joint in self.transmitted
+        return (self.efforts.get(joint) or 0.0) > 0.0
+
+
+def _rename_links_named_like_joints(robot, root: str, notes: list[str]) -> str:
+    """A link named as a joint (NAO's ``RAnklePitch``) is renamed ``<name>_link``: Pinocchio's
+    reduced models look frames up by name. Returns the root's (new) name."""
+    joints = {j.name for j in robot.joints}
+    taken = joints | {link.name for link in robot.links}
+    renamed = {}
+    for link in robot.links:
+        if link.name in joints:
+            new = f"{link.name}_link"
+            while new in taken:
+                new += "_"
+            taken.add(new)
+            renamed[link.name] = new
+            link.name = new
+    for j in robot.joints:
+        j.parent, j.child = renamed.get(j.parent, j.parent), renamed.get(j.child, j.child)
+    if renamed:
+        more = f" and {len(renamed) - 3} more" if len(renamed) > 3 else ""
+        shown = ", ".join(f"{a} -> {b}" for a, b in list(renamed.items())[:3])
+        notes.append(f"links named as joints renamed (Pinocchio finds frames by name): {shown}{more}")
+    return renamed.get(root, root)
 
 
 def read_urdf(source: str, is_text: bool = False) -> Reading:
@@ -509,10 +954,11 @@ def read_urdf(source: str, is_text: bool = False) -> Reading:
     else:
         raw = read_bytes(source, "URDF", "a URDF file")
     notes: list[str] = []
-    text, transmitted = _clean_text(raw, where, notes)
+    text, facts = _clean_text(raw, where, notes)
     parsed = _parse(text, where)
     robot = copy.deepcopy(parsed.robot)
     root = check_tree(robot)
+    root = _rename_links_named_like_joints(robot, root, notes)
     for link in robot.links:  # the turn and the sphere points below weigh by mass
         m = None if link.inertial is None else link.inertial.mass
         if m is not None and not (math.isfinite(m) and m >= 0):
@@ -523,11 +969,19 @@ def read_urdf(source: str, is_text: bool = False) -> Reading:
         o = _origin(j.origin)
         if not np.all(np.isfinite(o)):
             raise PinbipedError(f"joint '{j.name}': <origin> has a non-finite entry")
-    root, root_pose, removed = _strip_base(robot, root, notes)
+    root, root_pose, removed = _strip_base(robot, root, notes, lambda j: _actuated(facts, j.name))
+    mimic, passive, efforts = _joint_facts(robot, facts, notes)
     poses = zero_pose(robot, root, root_pose)
     spheres = _sphere_points(robot)
-    T = _turn(robot, poses, spheres, notes)
-    added = _add_sphere_contacts(robot, poses, spheres, T, notes)
+    T = _turn(robot, root, poses, spheres, notes)
+    from .feet import find_feet
+
+    feet = find_feet(robot, root, poses, T)
+    if feet:
+        added, soles, feet_names = _add_foot_contacts(robot, poses, feet, T, notes)
+    else:
+        added, soles, feet_names = _add_sphere_contacts(robot, poses, spheres, T, notes), {}, ()
+    _add_body_point(robot, root, poses, T, notes)
     _canonical(robot, poses, T)
     robot.links = [next(link for link in robot.links if link.name == root)] + [link for link in robot.links if link.name != root]
     try:
@@ -536,7 +990,10 @@ def read_urdf(source: str, is_text: bool = False) -> Reading:
             urdf.write_xml_string()
     except Exception as exc:
         raise PinbipedError(f"{where}: cannot be written back as URDF ({type(exc).__name__}: {exc})".splitlines()[0]) from None
-    return Reading(urdf, root, tuple(notes), removed, added, tuple(transmitted), T, hashlib.sha256(raw).hexdigest())
+    reading = Reading(
+        urdf, root, tuple(notes), removed, added, tuple(facts.transmitted), T, hashlib.sha256(raw).hexdigest(), tuple(feet_names), soles
+    )
+    return replace(reading, mimic=mimic, passive=passive, efforts=efforts, has_transmissions=facts.has_transmissions)
 
 
 def load_urdf(source: str, is_text: bool = False):

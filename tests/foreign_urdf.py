@@ -22,7 +22,8 @@ def _mass_link(name: str, parent: str, xyz: str, mass: float) -> str:
 
 
 def _base(style: str, child: str, normal: str = "0 1 0") -> str:
-    """A floating base from ``world`` to ``child``, written in one of the styles."""
+    """A floating base from ``world`` to ``child``, written in one of the styles; ``ground_pin``: a
+    massive ``base`` (a ground box) welded to ``world``, the robot on an unactuated pin from it."""
     if style == "planar":
         return (
             '  <link name="world"/>\n'
@@ -37,6 +38,14 @@ def _base(style: str, child: str, normal: str = "0 1 0") -> str:
             '  <joint name="rootz" type="prismatic"><parent link="base_x"/><child link="base_z"/><axis xyz="0 0 1"/>'
             '<limit lower="-Inf" upper="Inf" effort="0" velocity="Inf"/></joint>\n'
             f'  <joint name="rooty" type="continuous"><parent link="base_z"/><child link="{child}"/><axis xyz="0 1 0"/></joint>\n'
+        )
+    if style == "ground_pin":  # a toolchain's ground body (with mass) above an unactuated pin to `world`
+        return (
+            '  <link name="base"><inertial><mass value="1.0"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>'
+            '<visual><origin xyz="0 0 -0.05"/><geometry><box size="10 1 0.1"/></geometry></visual></link>\n'
+            '  <joint name="base_to_world" type="fixed"><parent link="base"/><child link="world"/><origin xyz="0 0 1"/></joint>\n'
+            '  <link name="world"/>\n'
+            f'  <joint name="pivot" type="continuous"><parent link="world"/><child link="{child}"/><axis xyz="{normal}"/></joint>\n'
         )
     if style == "floating":
         return (
@@ -148,4 +157,209 @@ def rimless_wheel(spokes: int = 8, M: float = 1.0, l: float = 1.0, namespace: bo
         x, y = -l * math.sin(phi), -l * math.cos(phi)
         s += f'<collision><origin xyz="{x!r} {y!r} 0"/><geometry><sphere radius="0"/></geometry></collision>'
     s += "</link>\n"
+    return s + "</robot>\n"
+
+
+def drake_rimless_wheel(spokes: int = 8, M: float = 1.0, l: float = 1.0, doubled: bool = True) -> str:
+    """A rimless wheel as Drake's examples write it: a hub link with the point mass and one welded
+    spoke link per spoke, turned by its joint's ``rpy`` (k * 360/spokes degrees about y, to 4 decimals
+    as xacro writes them), its toe a zero-radius collision sphere. ``doubled``: the spoke's collision origin is turned again by the
+    same angle (rpy and xyz, as an exporter that wrote hub-frame poses into the turned spoke frame),
+    so spoke k's toe is at 2k * 360/spokes degrees: with 8 spokes only 4 distinct toes."""
+    s = _header("drake_rimless_wheel", namespace=False)
+    s += f'  <link name="hub"><inertial><mass value="{M!r}"/></inertial></link>\n'
+    for k in range(spokes):
+        phi = round(2 * math.pi * k / spokes, 4)  # as xacro writes them: 0.7854, 1.5708, ...
+        rot = phi if doubled else 0.0
+        x, z = round(-l * math.sin(rot), 4), round(-l * math.cos(rot), 4)
+        s += (
+            f'  <link name="spoke{k + 1}"><visual><origin xyz="0 0 {-l / 2!r}"/><geometry><cylinder radius="0.0075" length="{l!r}"/>'
+            f'</geometry></visual><collision><origin rpy="0 {rot!r} 0" xyz="{x!r} 0 {z!r}"/><geometry><sphere radius="0"/></geometry>'
+            "</collision></link>\n"
+            f'  <joint name="spoke{k + 1}_weld" type="fixed"><origin rpy="0 {phi!r} 0" xyz="0 0 0"/><parent link="hub"/>'
+            f'<child link="spoke{k + 1}"/></joint>\n'
+        )
+    return s + "</robot>\n"
+
+
+def toolchain_kneed_compass(
+    mH: float = 10.0, mT: float = 5.0, mS: float = 0.5, lT: float = 0.5, lS: float = 0.5, mimic: bool = False
+) -> str:
+    """The kneed compass (hip mass mH, thighs mT, shanks mS at mid-length) written the way Drake's
+    KneedCompassGait and RABBIT's five_link_walker are: a planar base from a ``world`` link that is
+    never declared; knees ``continuous`` (left) and ``revolute`` (right) with ``<limit effort="100"
+    lower="0"/>`` (no upper, no velocity: a stop at 0 only); the hip ``revolute`` without ``<limit>``;
+    transmissions in Drake's form for the knees (no type element, a top-level mechanicalReduction)
+    and ROS-1's for the hip (an unnamed ``<actuator>`` with mechanicalReduction and motorInertia, no
+    hardwareInterface); ``<dynamics damping friction>`` on the hip and a Drake ``<force_element>``
+    torsional spring on the left knee. ``mimic``: the right knee mimics the left (x -1, +0.1 rad)."""
+    s = '<?xml version="1.0"?>\n<robot name="toolchain_kneed_compass">\n'
+    s += '  <joint name="floating_base" type="planar"><parent link="world"/><child link="left_thigh"/><axis xyz="0 1 0"/></joint>\n'
+    s += f'  <link name="left_thigh">{_leg_visual(lT)}</link>\n'
+    s += _mass_link("hip_mass", "left_thigh", "0 0 0", mH)
+    s += (
+        '  <joint name="hip" type="revolute"><parent link="left_thigh"/><child link="right_thigh"/><axis xyz="0 1 0"/>'
+        '<dynamics damping="0.1" friction="0.05"/></joint>\n'
+    )
+    s += f'  <link name="right_thigh">{_leg_visual(lT)}</link>\n'
+    for side, kind in (("left", "continuous"), ("right", "revolute")):
+        s += _mass_link(f"{side}_thigh_mass", f"{side}_thigh", f"0 0 {-lT / 2!r}", mT)
+        s += (
+            f'  <joint name="{side}_knee" type="{kind}"><parent link="{side}_thigh"/><child link="{side}_shank"/>'
+            f'<origin xyz="0 0 {-lT!r}"/><axis xyz="0 1 0"/><limit effort="100" lower="0"/>'
+            + ('<mimic joint="left_knee" multiplier="-1" offset="0.1"/>' if mimic and side == "right" else "")
+            + "</joint>\n"
+        )
+        s += f'  <link name="{side}_shank">{_leg_visual(lS)}{_foot(lS, 0.0)}</link>\n'
+        s += _mass_link(f"{side}_shank_mass", f"{side}_shank", f"0 0 {-lS / 2!r}", mS)
+        s += (
+            f'  <transmission name="{side}_knee_trans" type="SimpleTransmission"><actuator name="{side}_knee_torque"/>'
+            f'<joint name="{side}_knee"/><mechanicalReduction>1</mechanicalReduction></transmission>\n'
+        )
+    s += (
+        '  <force_element name="spring"><torsional_spring stiffness="2.5" rest_angle="0.1"><joint name="left_knee"/>'
+        "</torsional_spring></force_element>\n"
+    )
+    s += (
+        '  <transmission name="HipTransmission" type="pr2_mechanism_model/SimpleTransmission"><joint name="hip"/>'
+        "<actuator><mechanicalReduction>50</mechanicalReduction><motorInertia>0.000332</motorInertia></actuator></transmission>\n"
+    )
+    return s + "</robot>\n"
+
+
+def drake_kneed_compass(mH: float = 10.0, m: float = 2.5, l: float = 0.5) -> str:
+    """A kneed compass as Drake's examples write it: a Drake namespace, no floating base, every mass a
+    point on a welded massless link, a knee stop written as a one-sided limit (``<limit lower="0"/>``,
+    no upper, no velocity) on one knee typed ``continuous`` and the other ``revolute``,
+    transmissions, and a ``collision_filter_group`` element urdfdom does not know."""
+    s = '<?xml version="1.0"?>\n<robot xmlns="http://drake.mit.edu" name="drake_kneed_compass">\n'
+    s += (
+        f'  <link name="hip"><inertial><mass value="{mH!r}"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>\n'
+    )
+    for side, knee_type in (("left", "continuous"), ("right", "revolute")):
+        for seg in ("upper", "lower"):
+            foot = f'<collision><origin xyz="0 0 {-l!r}"/><geometry><sphere radius="0"/></geometry></collision>' if seg == "lower" else ""
+            s += f'  <link name="{side}_{seg}_leg">{_leg_visual(l)}{foot}</link>\n'
+            s += (
+                f'  <link name="{side}_{seg}_leg_mass"><inertial><origin xyz="0 0 {-l / 2!r}"/><mass value="{m!r}"/>'
+                '<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>\n'
+                f'  <joint name="{side}_{seg}_leg_mass_weld" type="fixed"><parent link="{side}_{seg}_leg"/>'
+                f'<child link="{side}_{seg}_leg_mass"/></joint>\n'
+            )
+        s += (
+            f'  <joint name="{side}_knee_pin" type="{knee_type}"><parent link="{side}_upper_leg"/><child link="{side}_lower_leg"/>'
+            f'<axis xyz="0 1 0"/><origin xyz="0 0 {-l!r}"/><limit effort="100" lower="0"/></joint>\n'
+        )
+        s += _transmission(f"{side}_knee_pin")
+    s += '  <joint name="left_leg_weld" type="fixed"><parent link="hip"/><child link="left_upper_leg"/></joint>\n'
+    s += '  <joint name="hip_pin" type="continuous"><parent link="hip"/><child link="right_upper_leg"/><axis xyz="0 1 0"/></joint>\n'
+    s += _transmission("hip_pin")
+    s += (
+        '  <collision_filter_group name="robot_links"><member link="hip"/>'
+        '<ignored_collision_filter_group collision_filter_group="robot_links"/></collision_filter_group>\n'
+    )
+    return s + "</robot>\n"
+
+
+def humanoid(facing: str = "+x", fingers: int = 5, imu: bool = True) -> str:
+    """A small 3D humanoid as robot toolchains write it: a pelvis root, legs of hip yaw, roll, pitch,
+    knee (stop at 0, bending back), ankle pitch and roll, box feet reaching further ahead of the
+    ankle than behind, IMU links on the pelvis and each foot, arms of shoulder pitch and roll and an
+    elbow (stop at 0, bending forward), ``fingers`` pitch-axis finger joints per hand (they outnumber
+    the legs' pitch joints), a head. ``facing``: where it looks, '+x', '-x' or '+y' (then its lateral
+    axis is x: drawn in the y-z plane)."""
+    turn = {"+x": (1, 0, 0, 1), "-x": (-1, 0, 0, -1), "+y": (0, -1, 1, 0)}[facing]  # (forward, lateral) in the file's x-y
+
+    def xy(fx: float, ly: float) -> tuple[float, float]:  # forward fx and left ly in the file's frame
+        a, b, c, d = turn
+        return a * fx + b * ly, c * fx + d * ly
+
+    def v(fx: float, ly: float, z: float) -> str:
+        x, y = xy(fx, ly)
+        return f"{x!r} {y!r} {z!r}"
+
+    def ax(kind: str) -> str:  # pitch: about the lateral axis; roll: about forward; yaw: z
+        return {"pitch": v(0, 1, 0), "roll": v(1, 0, 0), "yaw": "0 0 1"}[kind]
+
+    def link(name, mass, com="0 0 0", box=None, inertia=1e-3):
+        geo = f'<collision><origin xyz="{box[0]}"/><geometry><box size="{box[1]}"/></geometry></collision>' if box else ""
+        return (
+            f'  <link name="{name}"><inertial><origin xyz="{com}"/><mass value="{mass!r}"/>'
+            f'<inertia ixx="{inertia!r}" ixy="0" ixz="0" iyy="{inertia!r}" iyz="0" izz="{inertia!r}"/></inertial>{geo}</link>\n'
+        )
+
+    def joint(name, kind, parent, child, xyz, axis, lower, upper):
+        return (
+            f'  <joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/><origin xyz="{xyz}"/>'
+            f'<axis xyz="{axis}"/><limit lower="{lower!r}" upper="{upper!r}" effort="80" velocity="10"/></joint>\n'
+        )
+
+    def fixed(name, parent, child, xyz):
+        return f'  <joint name="{name}" type="fixed"><parent link="{parent}"/><child link="{child}"/><origin xyz="{xyz}"/></joint>\n'
+
+    s = '<?xml version="1.0"?>\n<robot name="toy_humanoid">\n' + link("pelvis", 8.0, "0 0 0.05", inertia=0.05)
+    if imu:
+        s += '  <link name="pelvis_imu_link"/>\n' + fixed("pelvis_imu_joint", "pelvis", "pelvis_imu_link", v(0, 0, -0.08))
+    s += link("torso", 12.0, "0 0 0.2", inertia=0.2) + fixed("waist", "pelvis", "torso", "0 0 0.1")
+    s += link("head", 2.0, "0 0 0.08") + joint("neck_pitch", "revolute", "torso", "head", "0 0 0.45", ax("pitch"), -0.5, 0.5)
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        hip = f"{side}_hip"
+        s += link(f"{hip}_yaw_link", 0.5) + joint(
+            f"{hip}_yaw", "revolute", "pelvis", f"{hip}_yaw_link", v(0, sign * 0.1, -0.05), ax("yaw"), -0.5, 0.5
+        )
+        s += link(f"{hip}_roll_link", 0.5) + joint(
+            f"{hip}_roll", "revolute", f"{hip}_yaw_link", f"{hip}_roll_link", "0 0 0", ax("roll"), -0.4, 0.4
+        )
+        s += link(f"{side}_thigh", 4.0, "0 0 -0.2", inertia=0.03)
+        s += joint(f"{hip}_pitch", "revolute", f"{hip}_roll_link", f"{side}_thigh", "0 0 0", ax("pitch"), -1.5, 1.5)
+        s += link(f"{side}_shank", 2.5, "0 0 -0.2", inertia=0.02)
+        s += joint(f"{side}_knee", "revolute", f"{side}_thigh", f"{side}_shank", "0 0 -0.4", ax("pitch"), 0.0, 2.4)
+        s += link(f"{side}_ankle_link", 0.3) + joint(
+            f"{side}_ankle_pitch", "revolute", f"{side}_shank", f"{side}_ankle_link", "0 0 -0.4", ax("pitch"), -0.8, 0.8
+        )
+        s += link(f"{side}_foot", 1.0, v(0.03, 0, -0.05), box=(v(0.04, 0, -0.05), "{} {} 0.02".format(*(abs(c) for c in xy(0.22, 0.1)))))
+        s += joint(f"{side}_ankle_roll", "revolute", f"{side}_ankle_link", f"{side}_foot", "0 0 0", ax("roll"), -0.4, 0.4)
+        if imu:
+            s += f'  <link name="{side}_foot_imu"/>\n' + fixed(
+                f"{side}_foot_imu_joint", f"{side}_foot", f"{side}_foot_imu", v(0.0, 0, -0.07)
+            )
+        arm = f"{side}_shoulder"
+        s += link(f"{arm}_link", 0.4) + joint(
+            f"{arm}_pitch", "revolute", "torso", f"{arm}_link", v(0, sign * 0.2, 0.35), ax("pitch"), -2.0, 2.0
+        )
+        s += link(f"{side}_upper_arm", 1.5, "0 0 -0.12") + joint(
+            f"{arm}_roll", "revolute", f"{arm}_link", f"{side}_upper_arm", "0 0 0", ax("roll"), -1.0, 1.0
+        )
+        s += link(f"{side}_forearm", 1.0, "0 0 -0.1") + joint(
+            f"{side}_elbow", "revolute", f"{side}_upper_arm", f"{side}_forearm", "0 0 -0.25", ax("pitch"), -2.4, 0.0
+        )
+        s += link(f"{side}_hand", 0.3, "0 0 -0.04") + fixed(f"{side}_wrist", f"{side}_forearm", f"{side}_hand", "0 0 -0.22")
+        for k in range(fingers):
+            s += link(f"{side}_finger_{k}", 0.02, "0 0 -0.02", inertia=1e-6)
+            s += joint(
+                f"{side}_finger_{k}_joint", "revolute", f"{side}_hand", f"{side}_finger_{k}", v(0.01 * k, 0, -0.06), ax("pitch"), 0.0, 1.5
+            )
+    return s + "</robot>\n"
+
+
+def rod_compass(
+    m: float = 5.0, mH: float = 10.0, l: float = 1.0, inertia_scale: float = 1.0, mass_scale: float = 1.0, izz: float = 0.0
+) -> str:
+    """A compass whose legs are uniform rods (mass m, length l, a cylinder drawn along each: moments
+    m l^2 / 12 about x and y, ``izz`` about the rod), hip a point mass, with a unit slip: every
+    moment written times ``inertia_scale`` (1e6: kg mm^2, 1e9: g mm^2) and every mass times
+    ``mass_scale`` (1e3: grams). ``izz`` > 2 m l^2 / 12 breaks the triangle inequality."""
+    s = _header("rod_compass", namespace=False)
+    i_rod = m * l**2 / 12 * inertia_scale
+    inertia = f'<inertia ixx="{i_rod!r}" ixy="0" ixz="0" iyy="{i_rod!r}" iyz="0" izz="{izz * inertia_scale!r}"/>'
+    for side in ("left", "right"):
+        s += (
+            f'  <link name="{side}_leg"><inertial><origin xyz="0 0 {-l / 2!r}"/><mass value="{m * mass_scale!r}"/>{inertia}</inertial>'
+            f"{_leg_visual(l)}{_foot(l, 0.0)}</link>\n"
+        )
+    s += _mass_link("hip_mass", "left_leg", "0 0 0", mH * mass_scale)
+    s += (
+        '  <joint name="hip" type="continuous"><parent link="left_leg"/><child link="right_leg"/><axis xyz="0 1 0"/></joint>\n'
+        + _transmission("hip")
+    )
     return s + "</robot>\n"

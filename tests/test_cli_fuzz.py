@@ -346,6 +346,19 @@ def argv_init(draw, ws):
     return ["init", ws.file(draw, "urdf"), *options(draw, table)]
 
 
+def argv_walk(draw, ws):
+    """walk on the compass, the wheel or a URDF file (maybe damaged); a robot with no passive gait
+    (a powered search of a minute or more) is not drawn."""
+    table = {
+        "--out": lambda: ws.out(draw, ""),
+        "--slope": lambda: number(draw, ["0.05"]),
+        "--steps": lambda: small(draw, ["10"]),
+        "--json": None,
+    }
+    robot = draw(st.sampled_from(["compass", "rimless_wheel", "no_such_robot"])) if draw(st.booleans()) else ws.file(draw, "urdf")
+    return ["walk", robot, *options(draw, table)]
+
+
 def argv_check(draw, ws):
     return ["check", _robot(draw, ws), *options(draw, {"--json": None})]
 
@@ -411,6 +424,7 @@ COMMANDS = {  # name: (argv drawer, in-process examples)
     "urdf": (argv_urdf, 20),
     "init": (argv_init, 20),
     "check": (argv_check, 20),
+    "walk": (argv_walk, 8),
     "learn": (argv_learn, 15),
     "demo": (argv_demo, 4),
     "metrics": (argv_metrics, 15),

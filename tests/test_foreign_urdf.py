@@ -2,6 +2,7 @@
 ``pinbiped init`` + ``pinbiped analyze`` give the bundled robots' gaits to 1e-8."""
 
 import json
+import re
 
 import foreign_urdf as F
 import numpy as np
@@ -33,13 +34,14 @@ def _gait(capsys, robot, slope):
         ("planar_root", F.compass(base="planar")),
         ("prismatic_chain", F.compass(base="prismatic", namespace=False)),
         ("floating_root", F.compass(base="floating", axis_sign=1)),
+        ("ground_pin", F.compass(base="ground_pin")),
     ],
 )
 def test_foreign_compass_walks_the_bundled_gait(tmp_path, capsys, case, text):
     urdf = tmp_path / f"{case}.urdf"
     urdf.write_text(text)
     assert main(["init", str(urdf)]) == 0
-    assert "takes a step" in capsys.readouterr().err
+    assert "the start state is the passive gait on slope 0.05 rad" in capsys.readouterr().err
     spec = Biped.from_urdf(urdf).spec
     assert spec.contacts == ("left_leg_contact", "right_leg_contact") and spec.actuated == ("hip",)
     assert spec.guard.fall_frame == "left_leg" and spec.guard.behind == "ignore"  # the root body, not `world`; no knees
@@ -86,7 +88,7 @@ def test_kneed_compass_in_foreign_style_loads_with_its_knee_limits(tmp_path, cap
 def test_reading_notes_say_what_was_tolerated():
     r = read_urdf(F.compass(base="prismatic"), is_text=True)
     text = " | ".join(r.notes)
-    for needle in ("namespace", "unlimited", "point mass", "floating base", "rootx", "collision spheres"):
+    for needle in ("namespace", "unlimited", "point mass", "floating base", "rootx", "feet from the lowest geometry"):
         assert needle in text
     assert r.root == "left_leg" and r.transmitted == ("hip",)
 
@@ -111,17 +113,20 @@ def test_urdfdom_noise_is_captured_and_its_cause_reported(capfd):
 
 
 @pytest.mark.parametrize("kind", ["compass", "kneed_compass", "rimless_wheel"])
-def test_init_start_state_takes_a_step(tmp_path, capsys, kind):
+def test_init_start_state_is_the_passive_gait(tmp_path, capsys, kind):
+    """init's start state is a limit cycle on the slope it found (not a state that merely takes a
+    step): ten steps from it come back to it."""
     from pinbiped import simulate
 
     urdf = tmp_path / f"{kind}.urdf"
     urdf.write_text(getattr(F, kind)())
     assert main(["init", str(urdf)]) == 0
-    assert "takes a step" in capsys.readouterr().err
+    assert "the start state is the passive gait on slope" in capsys.readouterr().err
     b = Biped.from_urdf(urdf)
-    assert b.slope == 0.05 and b.spec.x0 is not None
+    assert 0 < b.slope <= 0.1 and b.spec.x0 is not None
     c, x0 = b.default_state()
-    assert simulate(b, x0=x0, contact=c, steps=1, t_max=3.0).n_steps == 1
+    tr = simulate(b, x0=x0, contact=c, steps=10)
+    assert tr.n_steps == 10 and all(np.abs(e.x_post - x0).max() < 1e-7 for e in tr.events[1::2])
 
 
 def test_a_robot_drawn_in_the_yz_plane_is_turned_and_walks_the_same(tmp_path, capsys):
@@ -137,6 +142,169 @@ def test_a_robot_drawn_in_the_yz_plane_is_turned_and_walks_the_same(tmp_path, ca
     mine, ref = _gait(capsys, urdf, b.slope), _gait(capsys, "compass", b.slope)
     for x, y in zip(mine, ref):
         np.testing.assert_allclose(x, y, atol=1e-8, rtol=0)
+
+
+# ---------------------------------------------------------------------- tolerant reading (issue "Real robots walk")
+def _joint(reading, name):
+    return next(j for j in reading.urdf.robot.joints if j.name == name)
+
+
+def test_drake_and_rabbit_limits_read_as_their_toolchains_mean_them():
+    """RABBIT's revolute hip without <limit> (urdfdom: 'does not specify limits') is unlimited;
+    Drake's knees with <limit effort lower="0"/> (urdfdom: 'limit has no velocity') keep the stop
+    at 0, on the continuous knee too, the open side at 1000 rad; urdfdom then accepts the file."""
+    from pinbiped.urdf_read import build_model, urdf_xml
+
+    r = read_urdf(F.toolchain_kneed_compass(), is_text=True)
+    assert _joint(r, "hip").type == "continuous" and _joint(r, "hip").limit is None
+    for knee in ("left_knee", "right_knee"):
+        j = _joint(r, knee)
+        assert j.type == "revolute" and (j.limit.lower, j.limit.upper) == (0.0, 1000.0)
+        assert (j.limit.effort, j.limit.velocity) == (100.0, 1e9) and r.efforts[knee] == 100.0
+    text = " | ".join(r.notes)
+    assert "joint 'hip': revolute without <limit> read as unlimited (continuous)" in text
+    assert "joint 'left_knee': one-sided limit: lower 0 kept, upper unlimited" in text and "velocity missing" in text
+    model = build_model(urdf_xml(r.urdf), "toolchain_kneed_compass")
+    k = model.getJointId("left_knee")
+    assert (model.lowerPositionLimit[model.idx_qs[k]], model.upperPositionLimit[model.idx_qs[k]]) == (0.0, 1000.0)
+
+
+@pytest.mark.parametrize(
+    "limit, kept",
+    [
+        ('<limit lower="-Inf" upper="0.5" effort="1" velocity="1"/>', (-1000.0, 0.5)),
+        ('<limit upper="-0.2" effort="1" velocity="1"/>', (-1000.0, -0.2)),
+        ('<limit lower="0.3" upper="nan" effort="1" velocity="1"/>', (0.3, 1000.0)),
+        ('<limit lower="-Inf" upper="Inf" effort="1" velocity="1"/>', None),
+        ('<limit lower="-0.4" upper="0.6"/>', (-0.4, 0.6)),
+    ],
+)
+@pytest.mark.parametrize("kind", ["revolute", "continuous"])
+def test_one_sided_limits_keep_their_finite_side(kind, limit, kept):
+    text = F.compass(namespace=False).replace('<joint name="hip" type="revolute">', f'<joint name="hip" type="{kind}">')
+    text = text.replace('<limit lower="-Inf" upper="Inf" effort="Inf" velocity="Inf"/>', limit)
+    j = _joint(read_urdf(text, is_text=True), "hip")
+    if kept is None:
+        assert j.type == "continuous" and j.limit.lower is None and j.limit.upper is None
+    else:
+        assert j.type == "revolute" and (j.limit.lower, j.limit.upper) == kept
+
+
+def test_undeclared_world_transmission_forms_mimic_and_passive_elements():
+    """Drake's undeclared `world` is declared, so its planar base is removed; Drake's and ROS-1's
+    transmission forms (an unnamed <actuator>, no hardwareInterface) name their joints; a mimic
+    joint is kept with its master; damping, friction and Drake's torsional spring are read."""
+    r = read_urdf(F.toolchain_kneed_compass(mimic=True), is_text=True)
+    assert r.root == "left_thigh" and r.removed_base == ("floating_base",)
+    assert any("link 'world' named by a joint but not declared" in n for n in r.notes)
+    assert r.transmitted == ("left_knee", "right_knee", "hip") and r.has_transmissions
+    assert r.actuated_in_file("hip") and not r.actuated_in_file("floating_base")
+    assert r.mimic == {"right_knee": ("left_knee", -1.0, 0.1)}
+    assert r.passive == {
+        "hip": {"stiffness": 0.0, "rest": 0.0, "damping": 0.1, "friction": 0.05},
+        "left_knee": {"stiffness": 2.5, "rest": 0.1, "damping": 0.0, "friction": 0.0},
+    }
+    assert _joint(r, "right_knee").mimic.joint == "left_knee"  # kept on the joint too
+
+
+def test_transmission_joint_named_by_its_text_and_bad_passive_values_are_notes():
+    text = F.toolchain_kneed_compass().replace('<joint name="hip"/><actuator>', "<joint>hip</joint><actuator>")
+    text = text.replace('damping="0.1" friction="0.05"', 'damping="a lot" friction="0.05"')
+    r = read_urdf(text, is_text=True)
+    assert "hip" in r.transmitted and r.passive["hip"]["damping"] == 0.0 and r.passive["hip"]["friction"] == 0.05
+    assert any("not numbers ignored: <dynamics damping>='a lot' on 'hip'" in n for n in r.notes)
+
+
+@pytest.mark.parametrize(
+    "old, new, words",
+    [
+        ('multiplier="-1"', 'multiplier="twice"', "joint 'right_knee' <mimic multiplier='twice'>: not a number"),
+        ('multiplier="-1"', 'multiplier="inf"', "<mimic multiplier='inf'>: must be a finite number"),
+        ('lower="0"/>', 'lower="zero"/>', "joint 'left_knee' <limit lower='zero'>: not a number"),
+    ],
+)
+def test_bad_mimic_or_limit_numbers_are_one_line_errors(old, new, words):
+    with pytest.raises(PinbipedError) as err:
+        read_urdf(F.toolchain_kneed_compass(mimic=True).replace(old, new, 1), is_text=True)
+    assert words in str(err.value) and "\n" not in str(err.value)
+
+
+def test_mimic_of_no_joint_is_an_independent_joint():
+    r = read_urdf(F.toolchain_kneed_compass(mimic=True).replace('mimic joint="left_knee"', 'mimic joint="nowhere"'), is_text=True)
+    assert r.mimic == {} and any("'right_knee': <mimic joint='nowhere'> names no other joint" in n for n in r.notes)
+
+
+def test_other_toolchains_small_liberties():
+    """Commas between numbers (rgba="0.9297, 0.7930, 0.6758 1"), a <visual> whose geometry is
+    commented out, and a drake: prefix never declared: read, each with its note."""
+    text = F.compass(namespace=False).replace('rgba="0.6 0.6 0.6 1"', 'rgba="0.6, 0.6, 0.6, 1"')
+    text = text.replace('<link name="right_leg">', '<link name="right_leg"><visual><origin xyz="0 0 0"/></visual>')
+    text = text.replace('<joint name="hip" type="revolute">', '<joint name="hip" type="revolute"><drake:rotor_inertia value="0.1"/>')
+    r = read_urdf(text, is_text=True)
+    text = " | ".join(r.notes)
+    assert "commas in ['rgba']" in text and "without a geometry dropped: ['right_leg/visual']" in text and "prefix(es) ['drake']" in text
+    grey = next(m for m in r.urdf.robot.materials if m.name == "grey")
+    assert list(grey.color.rgba) == [0.6, 0.6, 0.6, 1.0]
+    assert len(next(lk for lk in r.urdf.robot.links if lk.name == "right_leg").visuals) == 1
+
+
+def _pinned_dynamics(reading):
+    import pinocchio as pin
+
+    from pinbiped.urdf_read import build_model, urdf_xml
+
+    model = build_model(urdf_xml(reading.urdf), "x")
+    data = model.createData()
+    q = pin.integrate(model, pin.neutral(model), np.full(model.nv, 0.4))
+    return model.nv, sum(i.mass for i in model.inertias), pin.crba(model, data, q).copy(), pin.computeGeneralizedGravity(model, data, q)
+
+
+@pytest.mark.parametrize("kind", ["compass", "rimless_wheel"])
+def test_a_massive_ground_body_above_a_pin_to_world_is_not_the_robot(kind):
+    """base (1 kg, a ground box) -> fixed -> world -> unactuated continuous pin -> the robot: once
+    kept, the base hung as a pendulum on the pin; now removed like any floating base, the same
+    dynamics as the robot written with a planar base."""
+    make = getattr(F, kind)
+    pinned, planar = (read_urdf(make(base=b), is_text=True) for b in ("ground_pin", "planar"))
+    assert pinned.removed_base == ("base_to_world", "pivot") and pinned.root == planar.root
+    assert any("their mass is a ground/world body's, not the robot's (base 1 kg)" in n for n in pinned.notes)
+    mine, ref = _pinned_dynamics(pinned), _pinned_dynamics(planar)
+    assert mine[0] == ref[0] and mine[1] == ref[1]
+    np.testing.assert_allclose(mine[2], ref[2], atol=1e-12)
+    np.testing.assert_allclose(mine[3], ref[3], atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "change, removed, mass",
+    [
+        (('"world"', '"mount"'), (), 21.0),  # a massive root, no ground body (no world below it, not named so): kept whole
+        (("</robot>", '<transmission name="t"><joint name="pivot"/><actuator name="m"/></transmission></robot>'), ("base_to_world",), 20.0),
+        (
+            ('<axis xyz="0 1 0"/></joint>\n  <link name="left_leg"', '<axis xyz="1 0 0"/></joint>\n  <link name="left_leg"'),
+            ("base_to_world",),
+            20.0,
+        ),
+    ],
+    ids=["no_ground_body", "driven_pin", "off_axis_pin"],
+)
+def test_a_pin_that_may_be_the_robots_is_kept(change, removed, mass):
+    """The pin stays when driven (a transmission) or off the robot's joint axis, and so does a
+    massive root that nothing marks as ground; a body above ``world`` is ground all the same."""
+    text = F.compass(base="ground_pin", axis_sign=1).replace(*change)
+    assert text != F.compass(base="ground_pin", axis_sign=1)
+    r = read_urdf(text, is_text=True)
+    assert "pivot" in {j.name for j in r.urdf.robot.joints} and r.removed_base == removed
+    assert abs(sum(lk.inertial.mass for lk in r.urdf.robot.links if lk.inertial is not None) - mass) < 1e-12
+
+
+@pytest.mark.parametrize(
+    "rel, root",
+    [("bolt_description/robots/bolt.urdf", "base_link"), ("talos_data/robots/talos_reduced.urdf", "base_link")],
+)
+def test_robots_rooted_at_their_pelvis_are_not_stripped(rel, root):
+    example_robot_data = pytest.importorskip("example_robot_data")
+    r = read_urdf(f"{example_robot_data.getModelPath(rel)}/{rel}")
+    assert r.root == root and r.removed_base == ()
 
 
 # ---------------------------------------------------------------------- real robots
@@ -156,7 +324,7 @@ def test_humanoids_init_then_check_in_one_run_each(tmp_path, capsys, name):
     urdf = f"{example_robot_data.getModelPath(rel)}/{rel}"
     spec = tmp_path / f"{name}.toml"
     assert main(["init", urdf, "--out", str(spec)]) == 0
-    assert "start state takes a step" in capsys.readouterr().err
+    assert "no passive gait" in capsys.readouterr().err  # a humanoid's torso falls: walk finds it a powered gait
     assert main(["check", str(spec)]) == 0
     out = capsys.readouterr().out
     assert "problems:" not in out
@@ -173,9 +341,10 @@ def test_humanoids_init_then_check_in_one_run_each(tmp_path, capsys, name):
             assert abs(abs(j.axis[1]) - 1) < 1e-9, j.name
     from pinbiped import simulate
 
-    c, x0 = b.default_state()
-    tr = simulate(b, x0=x0, contact=c, steps=1, t_max=3.0)
-    assert tr.n_steps == 1 and tr.events[0].step_length > b.spec.guard.min_step_length
+    c, x0 = b.default_state()  # it stands, legs split, upright, at rest, the stance knee at its stop
+    assert np.abs(x0[b.nq :]).max() == 0
+    tr = simulate(b, x0=x0, contact=c, steps=1, t_max=0.05)
+    assert tr.status == "ok" and np.isfinite(tr.q).all()
 
 
 def test_icub_knees_with_local_axis_minus_z_stay_movable():
@@ -191,7 +360,7 @@ def test_icub_knees_with_local_axis_minus_z_stay_movable():
 
 
 def test_mirror_pairs_with_side_prefixes():
-    from pinbiped.init_spec import _mirror_pairs
+    from pinbiped.sides import mirror_pairs as _mirror_pairs
 
     pairs = _mirror_pairs({"LHipPitch", "RHipPitch", "l_sole", "r_sole", "leg_a", "leg_b", "Torso"})
     assert ["LHipPitch", "RHipPitch"] in pairs and ["l_sole", "r_sole"] in pairs and ["leg_a", "leg_b"] in pairs
@@ -260,10 +429,13 @@ def test_check_shows_joint_limits_and_a_run_reports_violating_them(tmp_path, cap
     urdf = tmp_path / "k.urdf"
     urdf.write_text(F.kneed_compass())
     assert main(["init", str(urdf)]) == 0
+    spec = urdf.with_suffix(".toml")
+    text = spec.read_text().split("\n# knees (a URDF stop")[0]  # knees free (init wrote them lockable), on slope 0.05
+    spec.write_text(re.sub(r"\nslope = [0-9.]+\n", "\nslope = 0.05\n", text))
     capsys.readouterr()
     d = _cli_json(capsys, "check", str(urdf))
     assert d["joint_limits"]["left_knee"] == [0.0, 2.5] and d["joint_limits"]["hip"] is None
-    x0 = "-0.2,-0.2,0.2,0.2,0.8,0.8,0.8,0.8"
+    x0 = "-0.2,-0.2,0.2,0.2,0.8,0.8,0.8,2.0"  # the swing thigh fast: its knee bends past its stop
     code = main(["simulate", str(urdf), "--steps", "1", "--t-max", "0.4", "--x0", x0, "--json"])
     rep = json.loads(capsys.readouterr().out)
     assert code in (0, 1)
@@ -275,12 +447,14 @@ def test_check_shows_joint_limits_and_a_run_reports_violating_them(tmp_path, cap
     viol = joint_limit_violations(b, tr)
     assert rep["joint_limit_violations"] == json.loads(json.dumps(viol))
     assert viol and {v["joint"] for v in viol} <= {"left_knee", "right_knee"}
-    # the excursion, recomputed from the URDF's own joint angle (the knee's axis is -y: angle = -(shank - thigh pitch))
+    # the excursion, recomputed from the URDF's own joint angle: angle = axis_y (shank pitch - thigh pitch), the
+    # axis as read (the knees bend the feet forward in the file's +x: the robot is turned to face its -x)
     cm = b.contacts[0]
     rows = np.flatnonzero(tr.contact == 0)
     i_sh, i_th = b.pitch_links.index("left_shank"), b.pitch_links.index("left_thigh")
     pitches = cm.link_P @ tr.q[rows].T + cm.link_c[:, None]
-    knee = -(pitches[i_sh] - pitches[i_th])
+    axis_y = next(j.axis[1] for j in b.load_urdf().robot.joints if j.name == "left_knee")
+    knee = axis_y * (pitches[i_sh] - pitches[i_th])
     worst = max(0.0, -knee.min(), knee.max() - 2.5)
     left = next((v for v in viol if v["joint"] == "left_knee"), None)
     if worst > 1e-9:

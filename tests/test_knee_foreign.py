@@ -11,8 +11,6 @@ from pinbiped import Biped, simulate
 from pinbiped.cli import main
 from pinbiped.poincare import find_fixed_point
 
-KNEES = "lockable = { left_knee = 0.0, right_knee = 0.0 }\n"
-
 
 def _knee_angles(b, tr):
     """URDF-sense knee angles (rows: samples; columns: left, right)."""
@@ -26,16 +24,16 @@ def _knee_angles(b, tr):
 
 
 def test_foreign_kneed_compass_walks_passively_with_its_knees(tmp_path, capsys):
-    """init finds the knees (URDF limit 0) and writes the passive kneed gait as the start state; the
-    one spec line declaring them lockable, and the robot walks 30 steps from that start: a knee strike
+    """init finds the knees (URDF limit 0), writes them lockable into the spec and the passive kneed
+    gait as the start state; the robot walks 30 steps from that start with no edit: a knee strike
     each step, no hyperextension, the stance knee never folding; the start is the stable gait's fixed
     point (one step maps it onto itself)."""
     urdf = tmp_path / "kneed.urdf"
     urdf.write_text(F.kneed_compass(mH=10.0, mT=2.5, mS=2.5, lT=0.5, lS=0.5, aT=0.25, aS=0.25, knee_lower=0.0))
     assert main(["init", str(urdf)]) == 0
-    assert KNEES.strip() in capsys.readouterr().err  # init names the line to add
-    spec = urdf.with_suffix(".toml")
-    spec.write_text(KNEES + spec.read_text())  # the one line
+    assert "knees left_knee, right_knee lockable" in capsys.readouterr().err
+    spec = urdf.with_suffix(".toml").read_text()
+    assert "[lockable]\nleft_knee = 0.0\nright_knee = 0.0\n" in spec and "# knees (a URDF stop at the straight leg)" in spec
     b = Biped.from_urdf(urdf)
     assert b.locks.names == ("left_knee", "right_knee") and abs(b.mass - 20.0) < 1e-12
     walk = simulate(b, steps=30)

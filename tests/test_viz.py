@@ -3,6 +3,7 @@ import json
 import re
 import shutil
 import subprocess
+from pathlib import Path
 
 import meshcat.transformations as tf
 import numpy as np
@@ -496,3 +497,215 @@ def test_exported_kneed_walk_shows_locked_knees_in_chromium(walker, walker_walk,
     assert (img[bottom].sum(axis=2) < 200).sum() > 100, "the time and step line"
     assert _near(img[bottom], LOCK_COLOR).sum() > 30, "the locked knee named in LOCK_COLOR"
     assert _near(img[40:400], LOCK_COLOR).sum() > 10, "its marker on the robot"
+
+
+# ---------------------------------------------------------------------- robots whose meshes cannot all be shown
+LEGS_URDF = """<?xml version="1.0"?>
+<robot name="legs">
+  <link name="left_leg">{left_leg}<inertial><origin xyz="0 0 -0.5"/><mass value="5.0"/>
+    <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+  <joint name="hip_mass" type="fixed"><parent link="left_leg"/><child link="hip"/></joint>
+  <link name="hip">{hip}<inertial><mass value="10.0"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+  <joint name="hip_joint" type="revolute"><parent link="left_leg"/><child link="right_leg"/>
+    <axis xyz="0 1 0"/><limit lower="-3.14" upper="3.14" effort="100" velocity="100"/></joint>
+  <link name="right_leg">{right_leg}<inertial><origin xyz="0 0 -0.5"/><mass value="5.0"/>
+    <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+  <joint name="left_knee_fixed" type="fixed"><parent link="left_leg"/><child link="left_shin"/><origin xyz="0 0 -0.5"/></joint>
+  <link name="left_shin">{left_shin}</link>
+  <joint name="right_knee_fixed" type="fixed"><parent link="right_leg"/><child link="right_shin"/><origin xyz="0 0 -0.5"/></joint>
+  <link name="right_shin">{right_shin}</link>
+  <joint name="left_foot_fixed" type="fixed"><parent link="left_shin"/><child link="left_foot"/><origin xyz="0 0 -0.5"/></joint>
+  <link name="left_foot"/>
+  <joint name="right_foot_fixed" type="fixed"><parent link="right_shin"/><child link="right_foot"/><origin xyz="0 0 -0.5"/></joint>
+  <link name="right_foot"/>
+</robot>
+"""
+LINKS = ("left_leg", "hip", "right_leg", "left_shin", "right_shin")
+
+
+def _mesh(filename: str) -> str:
+    return f'<visual><origin xyz="0 0 -0.25"/><geometry><mesh filename="{filename}"/></geometry></visual>'
+
+
+def _tiny_stl(path):
+    """A binary STL of one triangle (84-byte header and count, 50 bytes a triangle)."""
+    tri = np.array([[0, 0, 0], [0.05, 0, 0], [0, 0, 0.05]], dtype="<f4")
+    path.write_bytes(b"\0" * 80 + (1).to_bytes(4, "little") + np.zeros(3, "<f4").tobytes() + tri.tobytes() + b"\0\0")
+
+
+def _compass_spec(**replace) -> str:
+    """The compass's spec (the legs robot has its links), with top-level keys replaced."""
+    from importlib import resources
+
+    text = (resources.files("pinbiped.urdf") / "compass.toml").read_text()
+    for key, value in replace.items():
+        text = re.sub(rf"(?m)^{key} = .*$", f"{key} = {json.dumps(value)}", text)
+    return text
+
+
+def _legs(folder, visuals: dict, **spec):
+    """The legs robot in ``folder`` with visuals {link: URDF <visual> text} and its spec beside it."""
+    from pinbiped import Biped
+
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "legs.urdf").write_text(LEGS_URDF.format(**{name: visuals.get(name, "") for name in LINKS}))
+    (folder / "legs.toml").write_text(_compass_spec(**spec))
+    return Biped.from_urdf(folder / "legs.urdf")
+
+
+def _blobs(page: str) -> list[bytes]:
+    return [base64.b64decode(b) for b in re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", page)]
+
+
+def test_links_whose_meshes_cannot_be_shown_are_sticks_and_one_note_names_them(tmp_path, capsys):
+    import os
+
+    meshes = tmp_path / "robot" / "meshes"
+    meshes.mkdir(parents=True)
+    _tiny_stl(meshes / "shin.STL")  # upper-case suffix: an STL all the same
+    (meshes / "head.wrl").write_text("#VRML V2.0 utf8\n")
+    (tmp_path / "secret.txt").write_text("TOP-SECRET-42\n")
+    (meshes / "foot.stl").symlink_to(tmp_path / "secret.txt")  # a mesh name on a file that is no mesh
+    os.mkfifo(meshes / "pipe.stl")  # opening it would block: it is never opened
+    (meshes / "empty.stl").write_bytes(b"")
+    cylinder = '<visual><geometry><cylinder length="0.4" radius="0.03"/></geometry></visual>'
+    visuals = {
+        "left_leg": '<visual><origin xyz="0 0 -0.25"/><geometry><box size="0.05 0.05 0.5"/></geometry></visual>',
+        "right_leg": _mesh("meshes/shin.STL"),
+        "left_shin": _mesh("meshes/gone.stl") + _mesh("meshes/pipe.stl"),
+        "right_shin": _mesh("meshes/head.wrl") + _mesh("meshes/foot.stl") + cylinder,  # the cylinder alone could be shown
+        "hip": _mesh("meshes/empty.stl"),
+    }
+    b = _legs(tmp_path / "robot", visuals)
+    tr = simulate(b, steps=1)
+    capsys.readouterr()
+    vis = recording_visualizer()
+    info = gait_scene(vis, [(b, tr)])
+    page = write_html(vis, tmp_path / "legs.html").read_text()
+    note = (
+        "pinbiped: note: 5 link meshes not shown, drawn as sticks (not a readable .stl mesh: empty.stl; not found: gone.stl; "
+        "not a regular file: pipe.stl; format .wrl not shown by meshcat: head.wrl; not a mesh file: foot.stl)"
+    )
+    assert info["mesh_notes"] == [note]
+    assert capsys.readouterr().err == note + "\n"
+    objects = _objects(page)
+    at = f"/meshcat/{ROOT}/walk_0/"
+    assert objects[f"{at}left_leg/visual_0"]["geometries"][0]["type"] == "BoxGeometry"
+    assert objects[f"{at}right_leg/visual_0"]["geometries"][0]["format"] == "stl"
+    for link in ("left_leg", "right_leg"):  # a shown link keeps its visuals only
+        assert not any(p.startswith(f"{at}{link}/segment") for p in objects)
+    for link in ("left_shin", "right_shin"):  # a stick from the knee to the foot, no visual at all
+        assert objects[f"{at}{link}/segment_0"]["geometries"][0]["type"] == "CylinderGeometry"
+        assert not any(p.startswith(f"{at}{link}/visual") for p in objects)
+    assert f"{at}hip/mass_0" in objects and f"{at}hip/visual_0" not in objects
+    assert not any(p.startswith(f"{at}left_foot/") for p in objects)  # a link without visuals stays undrawn, as before
+    assert all(b"TOP-SECRET" not in blob for blob in _blobs(page))  # the linked file is not in the page
+
+    # no visual that can be shown at all: the whole robot is the stick figure, feet marked
+    bad = _legs(
+        tmp_path / "bad", {"left_leg": _mesh("a.ply"), "right_leg": _mesh("b.glb"), "hip": _mesh("c.PLY"), "left_shin": _mesh("d.ply")}
+    )
+    vis = recording_visualizer()
+    info = gait_scene(vis, [(bad, simulate(bad, steps=1))])
+    (line,) = info["mesh_notes"]
+    assert line == (
+        "pinbiped: note: 4 link meshes not shown, the robot drawn as its stick figure "
+        "(format .ply not shown by meshcat: a.ply, c.PLY, d.ply; format .glb not shown by meshcat: b.glb)"
+    )
+    objects = _objects(write_html(vis, tmp_path / "bad.html").read_text())
+    assert {f"{at}left_leg/segment_0", f"{at}right_shin/segment_0", f"{at}left_foot/contact", f"{at}hip/mass_0"} <= set(objects)
+    assert not any("/visual_" in p for p in objects)
+
+
+def test_the_note_lists_three_names_per_reason_and_counts_the_rest():
+    from pinbiped.viz.scene import Unshown, unshown_note
+
+    unshown = {f"l{k}": [Unshown(f"m{k}.stl", "not found")] for k in range(5)}
+    unshown["x"] = [Unshown("bad\nname.stl", "not found")]
+    note = unshown_note(unshown, whole=False)
+    assert note == "pinbiped: note: 6 link meshes not shown, drawn as sticks (not found: m0.stl, m1.stl, m2.stl and 3 more)"
+    assert unshown_note({}, whole=True) == ""
+    one = unshown_note({"l": [Unshown("bad\nname.stl", "not found")]}, whole=False)
+    assert one == "pinbiped: note: 1 link mesh not shown, drawn as stick (not found: bad?name.stl)"
+
+
+def test_corrupt_meshes_are_not_shown_and_good_ones_are(tmp_path):
+    from pinbiped.viz.scene import Unshown, _mesh_geometry
+
+    urdf = str(tmp_path / "r.urdf")
+    _tiny_stl(tmp_path / "ok.stl")
+    (tmp_path / "short.stl").write_bytes((tmp_path / "ok.stl").read_bytes()[:-10])  # cut: fewer bytes than its triangle
+    (tmp_path / "ascii.stl").write_text(
+        "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid t\n"
+    )
+    (tmp_path / "ok.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    (tmp_path / "binary.obj").write_bytes(b"\xff\xfe\x00garbage")
+    (tmp_path / "no.dae").write_text("<html>not collada</html>")
+    (tmp_path / "loop.stl").symlink_to(tmp_path / "loop.stl")
+    for name in ("ok.stl", "ascii.stl", "ok.obj"):
+        assert not isinstance(_mesh_geometry(name, urdf), Unshown), name
+    for name, reason in (
+        ("short.stl", "not a readable .stl mesh"),
+        ("binary.obj", "not a readable .obj mesh"),
+        ("no.dae", "not a readable .dae mesh"),
+        ("loop.stl", "not found"),
+        (str(tmp_path), "format (none) not shown by meshcat"),
+        ("package://nowhere_pkg/x.stl", "not found"),
+    ):
+        assert _mesh_geometry(name, urdf) == Unshown(Path(name).name, reason), name
+
+
+def test_robot_text_is_escaped_in_the_page(tmp_path):
+    evil = "<script>alert(1)</script>"
+    b = _legs(tmp_path / "evil", {}, name=evil)
+    assert b.name == evil
+    vis = recording_visualizer()
+    info = gait_scene(vis, [(b, simulate(b, steps=1))])
+    page = write_html(vis, tmp_path / "e.html", title=f"walk of {evil} & co").read_text()
+    assert "<script>alert(1)" not in page
+    assert page.count("<script>") == page.count("</script>") == 2  # meshcat's viewer and pinbiped's scene: no other script
+    assert "<title>walk of &lt;script&gt;alert(1)&lt;/script&gt; &amp; co</title>" in page
+    hud = json.loads(re.search(r"var pinbipedHud = (\{.*?\});", page).group(1))
+    assert hud["label"] == evil and hud == info["hud"].to_json()  # the display still reads the robot's own name
+
+
+def test_a_walk_finds_the_spec_it_was_loaded_with(tmp_path, capsys, cli_error):
+    """``pinbiped init robot.urdf --out elsewhere/``: no spec beside the URDF; the walk recorded its spec."""
+    from dataclasses import replace
+
+    from pinbiped import Biped
+    from pinbiped.trajectory import Trajectory
+
+    robot = tmp_path / "robot"
+    _legs(robot, {})
+    (robot / "legs.toml").unlink()
+    specs = tmp_path / "elsewhere"
+    specs.mkdir()
+    spec = specs / "legs.toml"
+    spec.write_text(f"urdf = {json.dumps(str(robot / 'legs.urdf'))}\n" + _compass_spec(name="legs_elsewhere", ankle_actuated=False))
+    b = Biped.from_urdf(spec)
+    assert b.spec_path == str(spec.resolve()) and not b.spec.ankle_actuated
+    tr = simulate(b, steps=2)
+    assert tr.spec == str(spec.resolve())
+    walk = replace(tr, meta={**tr.meta, "ankle_actuated": True}).save(tmp_path / "walk.npz")  # as learn ilc --ankle-torque saves it
+    assert Trajectory.load(walk).spec == str(spec.resolve())
+    capsys.readouterr()
+    assert main(["view", str(walk), "--html", str(tmp_path / "x.html")]) == 0
+    assert (tmp_path / "x.html").stat().st_size > 100_000
+    assert main(["metrics", str(walk), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["robot"] == "legs_elsewhere" and doc["ankle_motor"] is True and len(doc["steps"]) == 2
+    assert Biped.from_urdf("compass", spec=b.spec).spec_path == ""  # a RobotSpec object: no file
+
+    # a file saved before walks recorded their spec still loads (and needs a spec beside its URDF)
+    with np.load(walk) as f:
+        arrays = dict(f)
+    header = json.loads(str(arrays["header"]))
+    del header["spec"]
+    arrays["header"] = np.array(json.dumps(header))
+    np.savez_compressed(tmp_path / "old.npz", **arrays)
+    assert Trajectory.load(tmp_path / "old.npz").spec == ""
+
+    spec.unlink()
+    for cmd in (["view", walk, "--html", tmp_path / "y.html"], ["metrics", walk]):
+        cli_error(cmd, f"spec {spec.resolve()} recorded in {walk} not found", "--robot")

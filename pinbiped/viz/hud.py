@@ -146,10 +146,17 @@ HUD_STYLE = (
 )
 
 
+def script_json(obj) -> str:
+    """JSON of ``obj`` safe inside a page's <script>: '<', '>' and '&' as JSON escapes, so text from
+    the robot (its name, joint names) can neither close the script nor open a tag, and reads the same."""
+    return json.dumps(obj).replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
+
+
 def hud_script(hud: HudFrames) -> str:
-    """Page script: each animation frame, ``HudFrames.lines`` of the frame meshcat's clock is at."""
+    """Page script: each animation frame, ``HudFrames.lines`` of the frame meshcat's clock is at
+    (the robot's text written into the page with ``textContent``: shown as text, never as markup)."""
     return (
-        f"\nvar pinbipedHud = {json.dumps(hud.to_json())};\n"
+        f"\nvar pinbipedHud = {script_json(hud.to_json())};\n"
         "(function () {\n"
         "  var el = document.getElementById('pinbiped-hud'), h = pinbipedHud;\n"
         "  function line(text, cls) { var d = document.createElement('div'); d.textContent = text;"

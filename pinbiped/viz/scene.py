@@ -7,8 +7,12 @@ the meshcat server does) and writes them with meshcat's viewer script, so no ser
 from __future__ import annotations
 
 import contextlib
+import html
+import io
 import os
+import stat
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import meshcat
@@ -23,7 +27,7 @@ from ..errors import PinbipedError
 from ..robot import Biped
 from ..trajectory import Trajectory
 from .hud import HUD_DIV, HUD_STYLE, LOCK_COLOR, HudFrames, animate_visible, draw_live_hud, hud_frames, hud_script, locked_at
-from .stick import hip_link, link_drawings, link_legs, link_poses, resample, world_from_ground
+from .stick import LinkDrawing, hip_link, link_drawings, link_legs, link_poses, resample, world_from_ground
 
 LEG_COLORS = (0x1F77B4, 0xD62728, 0x2CA02C, 0x9467BD, 0xFF7F0E, 0x8C564B)  # the first walk: one colour per leg
 BODY_COLOR = 0x303030  # links above several legs (hip, torso)
@@ -75,7 +79,7 @@ class RecordingWindow:
         with open(os.path.join(VIEWER_ROOT, "main.min.js")) as f:
             viewer_js = f.read()
         return (
-            f"<!DOCTYPE html>\n<html><head><meta charset=utf-8><title>{title}</title></head><body>"
+            f"<!DOCTYPE html>\n<html><head><meta charset=utf-8><title>{html.escape(title)}</title></head><body>"
             f'<div id="meshcat-pane"></div>{HUD_DIV if self.hud else ""}\n<script>{viewer_js}</script>\n<script>'
             'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));\n'
             + "".join(commands)
@@ -166,8 +170,21 @@ def resolve_mesh(filename: str, urdf_path: str) -> Path:
     raise PinbipedError(f"mesh '{filename}' of {urdf_path} not found (looked in {len(roots)} folders)")
 
 
+MESH_LOADERS = {".stl": g.StlMeshGeometry, ".obj": g.ObjMeshGeometry, ".dae": g.DaeMeshGeometry}  # what meshcat shows
+NOTE_NAMES = 3  # names listed per reason in the note on unshown meshes; the rest are counted
+
+
+@dataclass(frozen=True)
+class Unshown:
+    """A URDF visual meshcat cannot show: its mesh file's name and why (the link is drawn as a stick)."""
+
+    name: str
+    reason: str
+
+
 def _visual_geometry(geom, urdf_path: str):
-    """meshcat geometry and its extra pose (meshcat's cylinder is along y, URDF's along z)."""
+    """meshcat geometry and its extra pose (meshcat's cylinder is along y, URDF's along z), or the
+    ``Unshown`` record of a visual that cannot be shown."""
     extra = np.eye(4)
     if geom.box is not None:
         return g.Box(list(geom.box.size)), extra
@@ -176,16 +193,77 @@ def _visual_geometry(geom, urdf_path: str):
     if geom.cylinder is not None:
         extra[:3, :3] = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]
         return g.Cylinder(geom.cylinder.length, geom.cylinder.radius), extra
-    if geom.mesh is not None:
-        path = resolve_mesh(geom.mesh.filename, urdf_path)
-        loaders = {".stl": g.StlMeshGeometry, ".obj": g.ObjMeshGeometry, ".dae": g.DaeMeshGeometry}
-        loader = loaders.get(path.suffix.lower())
-        if loader is None:
-            raise PinbipedError(f"mesh '{path.name}': meshcat shows .stl, .obj and .dae files only")
-        if geom.mesh.scale is not None:
-            extra[:3, :3] = np.diag(np.broadcast_to(np.asarray(geom.mesh.scale, dtype=float), (3,)))
-        return loader.from_file(str(path)), extra
-    raise PinbipedError("a URDF visual without geometry")
+    if geom.mesh is None:
+        return Unshown("(no geometry)", "a visual without geometry")
+    mesh = _mesh_geometry(geom.mesh.filename, urdf_path)
+    if isinstance(mesh, Unshown):
+        return mesh
+    if geom.mesh.scale is not None:
+        extra[:3, :3] = np.diag(np.broadcast_to(np.asarray(geom.mesh.scale, dtype=float), (3,)))
+    return mesh, extra
+
+
+def _mesh_geometry(filename: str, urdf_path: str):
+    """meshcat geometry of a URDF mesh file, or why it is ``Unshown``: not found, a format meshcat
+    does not show, not a regular file (a FIFO, a device: never opened), a link to a file that is no
+    mesh (the page must not embed it), or bytes meshcat's viewer cannot read."""
+    name = Path(filename).name
+    suffix = Path(filename).suffix.lower()
+    if suffix not in MESH_LOADERS:
+        return Unshown(name, f"format {suffix or '(none)'} not shown by meshcat")
+    try:
+        real = resolve_mesh(filename, urdf_path).resolve(strict=True)
+        mode = real.stat().st_mode
+    except (PinbipedError, OSError, RuntimeError):  # missing, a dangling link, a loop of links
+        return Unshown(name, "not found")
+    if not stat.S_ISREG(mode):
+        return Unshown(name, "not a regular file")
+    fmt = real.suffix.lower()
+    if fmt not in MESH_LOADERS:
+        return Unshown(name, "not a mesh file")
+    try:
+        data = real.read_bytes()
+    except OSError:
+        return Unshown(name, "not readable")
+    if not _mesh_bytes_readable(data, fmt):
+        return Unshown(name, f"not a readable {fmt} mesh")
+    return MESH_LOADERS[fmt].from_stream(io.BytesIO(data))
+
+
+def _mesh_bytes_readable(data: bytes, fmt: str) -> bool:
+    """Whether meshcat's viewer can read a mesh file's bytes: a binary STL as long as its triangle
+    count says or an ASCII one with facets; UTF-8 text with vertices (.obj) or a COLLADA document (.dae)."""
+    if fmt == ".stl":
+        n = int.from_bytes(data[80:84], "little") if len(data) >= 84 else 0
+        return (n > 0 and len(data) >= 84 + 50 * n) or (data.lstrip()[:5].lower() == b"solid" and b"facet" in data)
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        return False
+    return "<COLLADA" in text if fmt == ".dae" else any(line.startswith("v ") for line in text.splitlines())
+
+
+def _printable(text: str) -> str:
+    """``text`` on one line: control characters as '?'."""
+    return "".join(c if c.isprintable() else "?" for c in text)
+
+
+def unshown_note(unshown: dict[str, list[Unshown]], whole: bool) -> str:
+    """The one line (control characters as '?') that says which links' meshes were not shown and why ('' when all were);
+    ``whole``: none could be shown, the robot is its stick figure."""
+    items = [u for us in unshown.values() for u in us]
+    if not items:
+        return ""
+    by_reason: dict[str, list[str]] = {}
+    for u in items:
+        by_reason.setdefault(u.reason, []).append(u.name)
+    parts = []
+    for reason, names in by_reason.items():
+        more = f" and {len(names) - NOTE_NAMES} more" if len(names) > NOTE_NAMES else ""
+        parts.append(f"{reason}: {', '.join(names[:NOTE_NAMES])}{more}")
+    n = len(items)
+    drawn = "the robot drawn as its stick figure" if whole else f"drawn as stick{'s' if len(unshown) > 1 else ''}"
+    return _printable(f"pinbiped: note: {n} link mesh{'es' if n > 1 else ''} not shown, {drawn} ({'; '.join(parts)})")
 
 
 def has_visuals(urdf) -> bool:
@@ -193,11 +271,29 @@ def has_visuals(urdf) -> bool:
     return any(link.visuals for link in urdf.robot.links)
 
 
-def draw_robot(vis, biped: Biped, prefix: str, color: int | None, opacity: float = 1.0, visuals: bool | None = None) -> list[str]:
+def link_visuals(urdf, urdf_path: str) -> tuple[dict[str, list], dict[str, list[Unshown]]]:
+    """The links meshcat can show: {link: [(visual, geometry, extra pose)]} for those whose every
+    visual can be shown, and {link: [Unshown]} for those with a visual that cannot (drawn as sticks)."""
+    shown: dict[str, list] = {}
+    unshown: dict[str, list[Unshown]] = {}
+    for link in urdf.robot.links:
+        drawn = [(v, _visual_geometry(v.geometry, urdf_path)) for v in link.visuals]
+        bad = [x for _, x in drawn if isinstance(x, Unshown)]
+        if bad:
+            unshown[link.name] = bad
+        elif drawn:
+            shown[link.name] = [(v, geom, extra) for v, (geom, extra) in drawn]
+    return shown, unshown
+
+
+def draw_robot(
+    vis, biped: Biped, prefix: str, color: int | None, opacity: float = 1.0, visuals: bool | None = None
+) -> tuple[list[str], str]:
     """Create the robot under ``prefix``: its URDF visuals when it has some (``visuals=None``) or
-    when asked, else (or with ``visuals=False``) the stick figure. ``color``: one colour for the
-    whole robot, or None: each leg its own (``LEG_COLORS``, by contact), the body ``BODY_COLOR``.
-    Returns the link nodes' paths."""
+    when asked, else (or with ``visuals=False``) the stick figure. A link whose visual meshcat
+    cannot show is a stick (the whole robot when none can be shown), said in one note line on
+    stderr. ``color``: one colour for the whole robot, or None: each leg its own (``LEG_COLORS``,
+    by contact), the body ``BODY_COLOR``. Returns the link nodes' paths and the note ('' for none)."""
     urdf = biped.load_urdf()
     if visuals is None:
         visuals = has_visuals(urdf)
@@ -208,43 +304,48 @@ def draw_robot(vis, biped: Biped, prefix: str, color: int | None, opacity: float
             return color
         return BODY_COLOR if legs[name] < 0 else LEG_COLORS[legs[name] % len(LEG_COLORS)]
 
-    if visuals:
-        return _draw_visuals(vis, biped, urdf, prefix, link_color, opacity)
+    shown, unshown = link_visuals(urdf, biped.urdf_path) if visuals else ({}, {})
     drawings = link_drawings(biped, urdf)
     mmax = max((m for d in drawings for _, m in d.masses), default=1.0)
     paths = []
     for d in drawings:
-        mat = g.MeshLambertMaterial(color=link_color(d.name), opacity=opacity, transparent=opacity < 1)
-        node = vis[f"{ROOT}/{prefix}/{d.name}"]
         paths.append(f"{ROOT}/{prefix}/{d.name}")
-        for k, (a, b) in enumerate(d.segments):
-            L = float(np.linalg.norm(b - a))
-            node[f"segment_{k}"].set_object(g.Cylinder(L, 0.012), mat)
-            node[f"segment_{k}"].set_transform(_cylinder_pose(a, b))
-        for k, (p, m) in enumerate(d.masses):
-            node[f"mass_{k}"].set_object(g.Sphere(0.02 + 0.05 * (m / mmax) ** (1 / 3)), mat)
-            node[f"mass_{k}"].set_transform(_translation(p))
-        if d.contact:
-            node["contact"].set_object(g.Sphere(0.018), g.MeshLambertMaterial(color=0x000000, opacity=opacity))
-    return paths
+        if d.name in shown:
+            _draw_visuals(vis[paths[-1]], shown[d.name], link_color(d.name), opacity)
+        elif d.name in unshown or not shown:
+            _draw_stick(vis[paths[-1]], d, link_color(d.name), opacity, mmax)
+    note = unshown_note(unshown, whole=not shown)
+    if note:
+        print(note, file=sys.stderr)
+    return paths, note
 
 
-def _draw_visuals(vis, biped: Biped, urdf, prefix: str, link_color, opacity: float) -> list[str]:
-    paths = []
-    for link in urdf.robot.links:
-        node = vis[f"{ROOT}/{prefix}/{link.name}"]
-        paths.append(f"{ROOT}/{prefix}/{link.name}")
-        for k, visual in enumerate(link.visuals):
-            geom, extra = _visual_geometry(visual.geometry, biped.urdf_path)
-            rgba = getattr(getattr(visual, "material", None), "color", None)
-            rgb = link_color(link.name)
-            if rgba is not None and rgba.rgba is not None:
-                r, gg, b = (int(255 * c) for c in rgba.rgba[:3])
-                rgb = (r << 16) + (gg << 8) + b
-            node[f"visual_{k}"].set_object(geom, g.MeshLambertMaterial(color=rgb, opacity=opacity, transparent=opacity < 1))
-            origin = np.eye(4) if visual.origin is None else np.asarray(visual.origin, dtype=float)
-            node[f"visual_{k}"].set_transform(origin @ extra)
-    return paths
+def _draw_stick(node, d: LinkDrawing, rgb: int, opacity: float, mmax: float) -> None:
+    """Link drawing ``d`` (``LinkDrawing``) under ``node``: its segments, a sphere per mass (sized
+    against the robot's largest, ``mmax`` [kg]), a black ball at a contact."""
+    mat = g.MeshLambertMaterial(color=rgb, opacity=opacity, transparent=opacity < 1)
+    for k, (a, b) in enumerate(d.segments):
+        L = float(np.linalg.norm(b - a))
+        node[f"segment_{k}"].set_object(g.Cylinder(L, 0.012), mat)
+        node[f"segment_{k}"].set_transform(_cylinder_pose(a, b))
+    for k, (p, m) in enumerate(d.masses):
+        node[f"mass_{k}"].set_object(g.Sphere(0.02 + 0.05 * (m / mmax) ** (1 / 3)), mat)
+        node[f"mass_{k}"].set_transform(_translation(p))
+    if d.contact:
+        node["contact"].set_object(g.Sphere(0.018), g.MeshLambertMaterial(color=0x000000, opacity=opacity))
+
+
+def _draw_visuals(node, visuals: list, rgb: int, opacity: float) -> None:
+    """A link's (visual, geometry, extra pose) under ``node``, in the visual's own colour if it has one."""
+    for k, (visual, geom, extra) in enumerate(visuals):
+        rgba = getattr(getattr(visual, "material", None), "color", None)
+        own = rgb
+        if rgba is not None and rgba.rgba is not None:
+            r, gg, b = (int(255 * c) for c in rgba.rgba[:3])
+            own = (r << 16) + (gg << 8) + b
+        node[f"visual_{k}"].set_object(geom, g.MeshLambertMaterial(color=own, opacity=opacity, transparent=opacity < 1))
+        origin = np.eye(4) if visual.origin is None else np.asarray(visual.origin, dtype=float)
+        node[f"visual_{k}"].set_transform(origin @ extra)
 
 
 def _translation(p) -> np.ndarray:
@@ -298,7 +399,8 @@ def gait_scene(
     walk. The first walk's legs get one colour each and its hip's path is traced; locked joints
     carry a marker while locked. The first walk's time, step, locked joints and events
     (``HudFrames``) are shown: written over the page by ``write_html``, as planes in a live scene.
-    Returns {'frames': frame count, 'times': ..., 'steps': step of each frame, 'hip': link, 'hud': HudFrames}."""
+    Returns {'frames': frame count, 'times': ..., 'steps': step of each frame, 'hip': link, 'hud': HudFrames,
+    'mesh_notes': per walk, the note on the meshes not shown ('' when all were, ``draw_robot``)}."""
     from .. import validate
 
     if not walks:
@@ -334,10 +436,12 @@ def gait_scene(
     vis[f"{ROOT}/hip_path"].set_object(g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=HIP_PATH_COLOR)))
     anim = Animation(default_framerate=fps)
     n_frames = 0
+    notes = []
     for w, (biped, traj, times, states) in enumerate(per_walk):
         prefix = f"walk_{w}"
         color = None if w == 0 else WALK_COLORS[(w - 1) % len(WALK_COLORS)]
-        paths = draw_robot(vis, biped, prefix, color, 0.45 if (ghost and w > 0) else 1.0, False if stick else None)
+        paths, note = draw_robot(vis, biped, prefix, color, 0.45 if (ghost and w > 0) else 1.0, False if stick else None)
+        notes.append(note)
         draw_lock_markers(vis, anim, biped, prefix, locked_at(traj, times))
         offset = _translation([0.0, w * side_by_side, 0.0])
         for k, (c, q, sx) in enumerate(states):
@@ -356,7 +460,7 @@ def gait_scene(
     if strobe > 0:
         picks = np.linspace(0, len(states0) - 1, strobe).round().astype(int)
         for k, i in enumerate(picks):
-            paths = draw_robot(vis, biped0, f"strobe/{k}", 0x7F7F7F, 0.35, False)
+            paths, _ = draw_robot(vis, biped0, f"strobe/{k}", 0x7F7F7F, 0.35, False)
             poses = link_poses(biped0, *states0[i])
             for path, name in zip(paths, biped0.links):
                 vis[path].set_transform(_translation([0.0, 0.3, 0.0]) @ poses[name])
@@ -367,7 +471,7 @@ def gait_scene(
     else:
         draw_live_hud(vis, anim, hud, distance)
     vis.set_animation(anim, play=True, repetitions=1000)
-    return {"frames": n_frames, "times": times0, "steps": steps, "hip": hip, "hud": hud}
+    return {"frames": n_frames, "times": times0, "steps": steps, "hip": hip, "hud": hud, "mesh_notes": notes}
 
 
 def draw_lock_markers(vis, anim, biped: Biped, prefix: str, locked: np.ndarray) -> list[str]:

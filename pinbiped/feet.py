@@ -1,0 +1,223 @@
+"""A legged robot's feet, found from its geometry: the lowest collision shapes of each leg.
+
+Each leg is the part of the tree below one movable joint at the top (a hip; the links welded to
+the root are a leg of their own, as a compass's left leg welded to its hip). Every collision shape
+(boxes, spheres, cylinders; visuals where a link has no collision) gives points in the zero pose;
+the two legs whose lowest points lie lowest carry the feet. A foot whose lowest points spread
+along the walking direction (heel and toe spheres, a box sole) is one sole: its contact at the
+middle, its ZMP range from heel to toe; otherwise it is a point foot. Sensors and the pelvis are
+never feet (they are not the lowest point of a leg). A leg without any geometry falls back to its
+lowest link frame.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+_LOW = 2e-3  # [m] points this close to a foot's lowest point touch the ground with it
+_SOLE = 0.01  # [m] a foot whose touching points spread this far along x is a sole
+
+
+@dataclass(frozen=True)
+class Foot:
+    """link: the body link carrying the foot (a frame-only link, such as a sensor's, is replaced by
+    the body it is welded to); frame: an existing link named like a sole or foot whose origin is the
+    contact point, or None (a contact link is added at ``point``); point: the contact point in the
+    file's world frame in the zero pose [m]; heel, toe: the sole's ends along the walking direction from the point [m] (0, 0
+    for a point foot); leg: the movable joint at the top of its leg (None: the root's own body)."""
+
+    link: str
+    frame: str | None
+    point: np.ndarray
+    heel: float
+    toe: float
+    leg: str | None
+
+    @property
+    def is_sole(self) -> bool:
+        return self.toe - self.heel > 0.0
+
+
+def _origin(x) -> np.ndarray:
+    return np.eye(4) if x is None else np.asarray(x, dtype=float)
+
+
+def shape_points(geom, pose: np.ndarray) -> list[np.ndarray]:
+    """Points of one URDF geometry (its corners, or its extreme points along the axes) in the world
+    frame, ``pose`` being the geometry's world pose; [] for a mesh (its extent is not read here)."""
+    R, p = pose[:3, :3], pose[:3, 3]
+    local = []
+    if geom.box is not None and geom.box.size is not None:
+        h = np.asarray(geom.box.size, dtype=float) / 2
+        local = [np.array(c) * h for c in itertools.product((-1, 1), repeat=3)]
+    elif geom.sphere is not None and geom.sphere.radius is not None:
+        r = float(geom.sphere.radius)
+        local = [np.zeros(3)] + [s * r * e for e in np.eye(3) for s in (-1, 1)] if r > 0 else [np.zeros(3)]
+    elif geom.cylinder is not None and geom.cylinder.radius is not None:
+        r, half = float(geom.cylinder.radius), float(geom.cylinder.length or 0.0) / 2
+        angles = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+        local = [np.array([r * np.cos(a), r * np.sin(a), s * half]) for a in angles for s in (-1, 1)]
+    return [R @ c + p for c in local]
+
+
+def link_points(link, pose: np.ndarray) -> list[np.ndarray]:
+    """World points of a link's collision shapes (its visuals when it has no collision shape)."""
+    shapes = link.collisions or link.visuals
+    out = []
+    for s in shapes:
+        if s.geometry is not None:
+            out += shape_points(s.geometry, pose @ _origin(s.origin))
+    return out
+
+
+def _inertial_point(link, pose: np.ndarray) -> list[np.ndarray]:
+    if link.inertial is None or not (link.inertial.mass or 0) > 0:
+        return []
+    return [(pose @ _origin(link.inertial.origin))[:3, 3]]
+
+
+def _ancestry(robot, link: str) -> list[str]:
+    """The link and its ancestors, up to the root."""
+    parent = {j.child: j.parent for j in robot.joints}
+    out = [link]
+    while out[-1] in parent:
+        out.append(parent[out[-1]])
+    return out
+
+
+def _points(robot, poses) -> list[tuple[str, np.ndarray]]:
+    """(link, world point) of every link's shapes; where a link and its parent's subtree have no
+    shape (a file copied without its meshes), its frame origin and centre of mass stand in (a
+    sensor frame below a foot that has shapes gives nothing)."""
+    shapes = {link.name: link_points(link, poses[link.name]) for link in robot.links}
+    parent = {j.child: j.parent for j in robot.joints}
+    children: dict[str, list[str]] = {}
+    for j in robot.joints:
+        children.setdefault(j.parent, []).append(j.child)
+
+    def shaped(n: str) -> bool:
+        return bool(shapes[n]) or any(shaped(c) for c in children.get(n, []))
+
+    out = []
+    for link in robot.links:
+        pts = shapes[link.name]
+        if not pts and not shaped(parent.get(link.name, link.name)):
+            pts = [poses[link.name][:3, 3], *_inertial_point(link, poses[link.name])]
+        out += [(link.name, p) for p in pts]
+    return out
+
+
+def find_feet(robot, root: str, poses: dict[str, np.ndarray], T: np.ndarray) -> list[Foot]:
+    """The two feet of a legged robot (empty when it has no movable joint: a wheel). ``T`` turns the
+    file's world into pinbiped's (z up, x forward). The first foot holds the lowest point; the other
+    is its mirror image's link (``sides``), else the lowest point on another leg: a point whose
+    branching from the first (their lowest common link) lies at least a quarter of the robot's
+    height above both (a heel and a toe of one foot branch at the ankle)."""
+    from .sides import mirror_of
+
+    if not any(j.type != "fixed" for j in robot.joints):
+        return []
+    pts = sorted(((n, T @ p) for n, p in _points(robot, poses)), key=lambda t: t[1][2])
+    height = pts[-1][1][2] - pts[0][1][2]
+    first = pts[0][0]
+    chain1 = _ancestry(robot, first)
+    twin = mirror_of(first, {link.name for link in robot.links})
+
+    def other_leg(n: str, p: np.ndarray) -> str | None:
+        """The legs' branching link when ``n`` is on another leg than the first foot, else None."""
+        top = next(x for x in _ancestry(robot, n) if x in chain1)
+        o = T @ poses[top][:3, 3]
+        return top if min(o[2] - pts[0][1][2], o[2] - p[2]) >= 0.25 * height else None
+
+    second = branch = None
+    for n, p in sorted(pts, key=lambda t: (t[0] != twin, t[1][2])):  # the mirror image first
+        branch = other_leg(n, p)
+        if branch is not None:
+            second = n
+            break
+    if second is None:
+        return []
+    feet = []
+    tops = []
+    for foot in (first, second):  # each leg's top link below the branching (None: the branching body itself)
+        chain = _ancestry(robot, foot)
+        tops.append(chain[chain.index(branch) - 1] if chain.index(branch) > 0 else None)
+    for side, other in ((tops[0], tops[1]), (tops[1], tops[0])):
+        if side is not None:
+            leg = [(n, p) for n, p in pts if side in _ancestry(robot, n)]
+        else:  # a leg welded to the body the legs branch from (a compass): all but the other leg
+            leg = [(n, p) for n, p in pts if other not in _ancestry(robot, n)]
+        side = side or branch
+        z0 = min(p[2] for _, p in leg)
+        touching = [(n, p) for n, p in leg if p[2] <= z0 + _LOW]
+        link = _body(robot, min(touching, key=lambda t: t[1][2])[0])
+        xs = np.array([p[0] for _, p in touching])
+        mid = np.mean([p for _, p in touching], axis=0)
+        heel, toe = float(xs.min()), float(xs.max())
+        top_joint = next((j.name for j in robot.joints if j.child == side and j.type != "fixed"), None)
+        if toe - heel >= _SOLE:
+            mid[0] = 0.5 * (heel + toe)
+        point = T.T @ np.array([mid[0], mid[1], z0])
+        ends = (heel - mid[0], toe - mid[0]) if toe - heel >= _SOLE else (0.0, 0.0)
+        sole = _sole_frame(robot, poses, side, point)
+        if sole is not None:  # the robot's authors named its sole: that frame, where the geometry put it near
+            feet.append(Foot(_body(robot, sole), sole, poses[sole][:3, 3].copy(), *ends, top_joint))
+        else:
+            feet.append(Foot(link, _named_frame(robot, poses, side, point), point, *ends, top_joint))
+    return feet
+
+
+_FOOT_NAMES = ("sole", "foot", "toe")
+_SENSOR_NAMES = ("imu", "fsr", "sensor", "camera", "laser", "lidar", "force_torque", "_ft", "gyro", "accel")
+
+
+def _sensor(name: str) -> bool:
+    return any(w in name.lower() for w in _SENSOR_NAMES)
+
+
+def _body(robot, link: str) -> str:
+    """``link``, or for a frame-only link (no mass, welded) the body link it is welded to."""
+    parent = {j.child: j for j in robot.joints}
+    links = {lk.name: lk for lk in robot.links}
+    while link in parent and parent[link].type == "fixed" and not (links[link].inertial and (links[link].inertial.mass or 0) > 0):
+        if (links[link].collisions or links[link].visuals) and not _sensor(link):
+            break
+        link = parent[link].parent
+    return link
+
+
+def _sole_frame(robot, poses, side: str, point: np.ndarray) -> str | None:
+    """A link of the leg below ``side`` named like a sole within 3 cm of ``point``, the nearest."""
+    near = [
+        (float(np.linalg.norm(poses[lk.name][:3, 3] - point)), lk.name)
+        for lk in robot.links
+        if "sole" in lk.name.lower() and not _sensor(lk.name) and side in _ancestry(robot, lk.name)
+    ]
+    near = [t for t in near if t[0] <= 0.03]
+    return min(near)[1] if near else None
+
+
+def _named_frame(robot, poses, side: str, point: np.ndarray) -> str | None:
+    """A link of the leg below ``side`` named like a sole/foot/toe whose origin is ``point`` (1 mm)."""
+    for word in _FOOT_NAMES:  # a sole frame before a foot's, before a toe's
+        for lk in robot.links:
+            if word in lk.name.lower() and not _sensor(lk.name) and side in _ancestry(robot, lk.name):
+                if np.linalg.norm(poses[lk.name][:3, 3] - point) <= 1e-3:
+                    return lk.name
+    return None
+
+
+def foot_reach(feet: list[Foot], robot, poses: dict[str, np.ndarray]) -> list[np.ndarray]:
+    """For each foot, the centre of its foot link's geometry minus its ankle (the foot link's parent
+    joint), in the file's world frame: a foot points from the ankle to its toe."""
+    parent = {j.child: j for j in robot.joints}
+    out = []
+    for f in feet:
+        link = next(lk for lk in robot.links if lk.name == f.link)
+        pts = link_points(link, poses[f.link])
+        if pts and f.link in parent:
+            out.append(np.mean(pts, axis=0) - poses[f.link][:3, 3])
+    return out

@@ -1,0 +1,169 @@
+"""``pinbiped walk`` and what it stands on: the walking plane and the feet read from the legs, the
+knees in every style, the passive gait as the start state. Every URDF here is written by the
+project (``foreign_urdf``) with the quirks of a real file: Drake's compass gait, kneed compass gait
+and rimless wheel, a humanoid with fingers, IMUs and box feet drawn facing +x, -x and +y."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from foreign_urdf import compass, drake_kneed_compass, drake_rimless_wheel, humanoid
+
+from pinbiped import Biped
+from pinbiped.cli import main
+from pinbiped.poincare import find_fixed_point
+from pinbiped.urdf_read import read_urdf
+
+DRAKE_PERIOD = 0.734460621336  # [s] Drake's CompassGait limit cycle at slope 0.0525 (m = 5, mH = 10, l = 1, a = b = 0.5)
+
+
+def _json(capsys, argv) -> tuple[int, dict]:
+    capsys.readouterr()
+    code = main([str(a) for a in argv])
+    return code, json.loads(capsys.readouterr().out)
+
+
+@pytest.fixture(scope="module")
+def compass_walk(tmp_path_factory):
+    """Drake's compass style, copied alone into an empty folder, walked by ``pinbiped walk``."""
+    folder = tmp_path_factory.mktemp("drake_compass")
+    urdf = folder / "CompassGait.urdf"
+    urdf.write_text(compass(base="planar", axis_sign=1))
+    return urdf
+
+
+def test_walk_finds_and_walks_the_drake_compass_limit_cycle(compass_walk, capsys, compass):
+    out = compass_walk.parent / "out"
+    code, doc = _json(capsys, ["walk", compass_walk, "--out", out, "--json"])
+    assert code == 0 and doc["kind"] == "passive" and doc["status"] == "ok" and doc["steps"] == 20
+    assert doc["step_length"] >= 0.05 and doc["max_abs_multiplier"] < 1
+    # the same gait as the bundled compass's, found independently by Newton at the slope walk chose
+    ref = find_fixed_point(Biped.from_urdf("compass", slope=doc["slope"]))
+    assert doc["period"] == pytest.approx(ref.trajectory.events[0].t, abs=1e-8)
+    assert doc["step_length"] == pytest.approx(ref.trajectory.events[0].step_length, abs=1e-8)
+    code, m = _json(capsys, ["metrics", out / "walk.npz", "--json"])
+    assert code == 0 and len(m["steps"]) == doc["steps"]
+    assert m["summary"]["step_length"] == pytest.approx(doc["step_length"], rel=1e-12)
+    assert m["summary"]["period"] == pytest.approx(doc["period"], rel=1e-12)
+    assert (out / "walk.html").stat().st_size > 100_000
+
+
+def test_init_writes_the_limit_cycle_and_analyze_gives_drakes_period(compass_walk, capsys, tmp_path):
+    urdf = tmp_path / "cg.urdf"
+    urdf.write_text(compass_walk.read_text())
+    assert main(["init", str(urdf)]) == 0
+    spec = urdf.with_suffix(".toml").read_text()
+    assert "passive gait on slope" in spec
+    code, sim = _json(capsys, ["simulate", urdf, "--steps", "20", "--json"])
+    assert code == 0 and len(sim["steps"]) == 20
+    first, last = np.array(sim["steps"][0]["x_post"]), np.array(sim["steps"][-1]["x_post"])
+    assert np.abs(last - first).max() < 1e-7  # the start state is the limit cycle, not a state that takes a step
+    code, rep = _json(capsys, ["analyze", urdf, "--slope", "0.0525", "--json"])
+    assert code == 0 and rep["period"] == pytest.approx(DRAKE_PERIOD, abs=1e-8) and rep["stable"]
+
+
+def test_drake_kneed_compass_knees_found_lockable_written_and_walked(tmp_path, capsys):
+    urdf = tmp_path / "KneedCompassGait.urdf"
+    urdf.write_text(drake_kneed_compass())
+    code, doc = _json(capsys, ["walk", urdf, "--out", tmp_path / "out", "--json"])
+    spec = urdf.with_suffix(".toml").read_text()
+    assert "[lockable]\nleft_knee_pin = 0.0\nright_knee_pin = 0.0" in spec and "# knees (a URDF stop" in spec
+    assert code == 0 and doc["kind"] == "passive" and doc["steps"] == 20 and doc["step_length"] > 0.05
+    from pinbiped.trajectory import Trajectory
+
+    tr = Trajectory.load(tmp_path / "out" / "walk.npz")
+    strikes = [e for e in tr.joint_events if e.kind == "strike"]
+    assert len(strikes) >= 19  # the swing knee strikes its stop every step
+    b = Biped.from_urdf(urdf)
+    assert set(b.locks.names) == {"left_knee_pin", "right_knee_pin"}
+
+
+def test_a_wheel_whose_spokes_coincide_has_no_gait_and_says_why(tmp_path, capsys):
+    urdf = tmp_path / "RimlessWheel.urdf"
+    urdf.write_text(drake_rimless_wheel(doubled=True))
+    capsys.readouterr()
+    assert main(["walk", str(urdf), "--out", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "spokes 90° apart: the wheel stops at every impact" in err
+    assert not (tmp_path / "out").exists()  # nothing written for a robot that has no gait
+
+
+def test_an_eight_spoke_wheel_walks(tmp_path, capsys):
+    urdf = tmp_path / "wheel.urdf"
+    urdf.write_text(drake_rimless_wheel(doubled=False))
+    code, doc = _json(capsys, ["walk", urdf, "--out", tmp_path / "out", "--json"])
+    assert code == 0 and doc["kind"] == "passive" and doc["steps"] == 20
+    assert doc["step_length"] == pytest.approx(2 * math.sin(math.pi / 8), abs=1e-3)  # a spoke's chord at 45°
+    # Asano-Luo's principle: the multiplier is the impact's kinetic-energy ratio, cos^2(2 pi / N) for a point mass
+    assert doc["max_abs_multiplier"] == pytest.approx(math.cos(math.pi / 4) ** 2, abs=1e-4)
+
+
+@pytest.mark.parametrize("facing", ["+x", "-x", "+y"])
+def test_the_walking_plane_and_forward_come_from_the_legs(tmp_path, facing):
+    urdf = tmp_path / "h.urdf"
+    urdf.write_text(humanoid(facing))
+    r = read_urdf(str(urdf))
+    # ten finger joints about the lateral axis plus elbows: the legs decide, not a vote of all axes
+    forward = {"+x": [1, 0, 0], "-x": [-1, 0, 0], "+y": [0, 1, 0]}[facing]
+    np.testing.assert_allclose(r.turn[0], forward, atol=1e-12)  # the file's forward becomes pinbiped's +x
+    np.testing.assert_allclose(r.turn[2], [0, 0, 1], atol=1e-12)
+    assert facing == "+x" or any("knees (left_knee, right_knee) bend the feet back" in n for n in r.notes)
+    # the feet are the box soles, not the IMU frames below them, heel to toe 0.22 m long
+    assert r.feet == ("left_foot_sole", "right_foot_sole")
+    assert r.soles["left_foot_sole"] == pytest.approx((-0.11, 0.11), abs=1e-9)
+
+
+def test_init_keeps_the_legs_pitch_joints_and_locks_the_rest(tmp_path):
+    from pinbiped.init_spec import guess_spec
+
+    urdf = tmp_path / "h.urdf"
+    urdf.write_text(humanoid("+y"))
+    spec = guess_spec(urdf)
+    kept = {"left_hip_pitch", "left_knee", "left_ankle_pitch", "right_hip_pitch", "right_knee", "right_ankle_pitch"}
+    movable = {j.name for j in read_urdf(str(urdf)).urdf.robot.joints if j.type != "fixed"}
+    assert set(spec["reduction"]) == movable - kept  # arms, fingers, neck, hip yaw and roll, ankle roll
+    assert spec["reduction"]["left_elbow"] == 0.0 and spec["reduction"]["left_finger_0_joint"] == 0.0
+    assert spec["contacts"] == ["left_foot_sole", "right_foot_sole"] and spec["ankle_actuated"]
+    assert spec["soles"]["left_foot_sole"] == pytest.approx([-0.11, 0.11])
+    b = Biped.from_urdf(urdf, spec=__import__("pinbiped.spec", fromlist=["parse_spec"]).parse_spec(spec))
+    assert b.nq == 7  # the contact's ankle, then hip, knee and ankle pitch of both legs
+    assert b.spec.soles["right_foot_sole"] == pytest.approx((-0.11, 0.11))
+
+
+@pytest.mark.skipif(__import__("shutil").which("chromium") is None, reason="no chromium binary on this machine (CI installs Debian's)")
+@pytest.mark.parametrize("make", [lambda: compass(base="planar", axis_sign=1), drake_kneed_compass], ids=["compass", "kneed_compass"])
+def test_walk_html_draws_the_robot_upright_and_walking_forward_in_chromium(tmp_path, capsys, make):
+    """The page ``walk`` writes, in a real headless Chromium: the robot is drawn (its legs' colours),
+    standing (taller than wide on the screen), and later further right (it walks forward)."""
+    from test_viz import _screenshot
+
+    urdf = tmp_path / "robot.urdf"
+    urdf.write_text(make())
+    code, _ = _json(capsys, ["walk", urdf, "--out", tmp_path / "out", "--steps", "10", "--json"])
+    assert code == 0
+    url = (tmp_path / "out" / "walk.html").resolve().as_uri()
+    shots = [_screenshot(url, tmp_path / f"{k}.png", budget, tmp_path / f"p{k}") for k, budget in enumerate((300, 2500))]
+    view = (slice(40, 380), slice(None))  # below meshcat's control bar, above the walk's text
+
+    def robot(img):  # the legs: blue (0x1F77B4) and red (0xD62728) on a white page (the hip's path is orange)
+        r, g, b = img[..., 0], img[..., 1], img[..., 2]
+        return ((b > r + 40) & (b > 90)) | ((r > 150) & (g < 90) & (b < 90))
+
+    masks = [robot(s[view]) for s in shots]
+    for m in masks:
+        rows, cols = np.nonzero(m)
+        assert m.sum() > 100, "the robot is drawn"
+        assert np.ptp(rows) > np.ptp(cols), "upright: taller than wide"
+    assert (masks[0] ^ masks[1]).sum() > 100, "it moved between the two animation times"
+
+
+def test_walk_on_level_ground_drives_the_passive_gait_by_virtual_gravity(tmp_path, capsys):
+    """The compass (an ankle torque declared) has no passive gait on level ground: walk finds its
+    passive gait on a slope and walks it level by virtual gravity; the ZMP that needs is reported."""
+    code, doc = _json(capsys, ["walk", "compass", "--slope", "0", "--out", tmp_path / "out", "--json"])
+    assert code == 0 and doc["kind"] == "virtual_gravity" and doc["slope"] == 0.0 and doc["steps"] == 20
+    assert doc["period"] == pytest.approx(0.734460621336, abs=1e-8)  # the passive cycle of slope 0.0525 rad, level
+    z0, z1 = doc["zmp_range"]
+    assert -0.1 < z0 < z1 < 0  # a few centimetres behind the point foot: a heel that long carries it
+    assert doc["foot_length_needed"] == pytest.approx(z1 - z0)
