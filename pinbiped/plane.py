@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from .feet import link_points
 from .sides import mirror_pairs
 
 _APART = 1e-3  # [m] mirrored links closer than this say nothing about the lateral axis
@@ -85,11 +86,12 @@ def knee_flexions(robot, poses: dict[str, np.ndarray], axis_of, feet: list[str])
             side = -1.0
         else:
             continue
-        below = _subtree(robot, j.child)
-        lowest = min(below, key=lambda n: poses[n][2, 3])
+        links = {lk.name: lk for lk in robot.links}
+        below = [p for n in _subtree(robot, j.child) for p in (poses[n][:3, 3], *link_points(links[n], poses[n]))]
+        lowest = min(below, key=lambda p: p[2])
         o = poses[j.child][:3, 3]
         a = poses[j.child][:3, :3] @ axis_of(j)
-        d = side * np.cross(a, poses[lowest][:3, 3] - o)
+        d = side * np.cross(a, lowest - o)
         if np.linalg.norm(d) > 1e-6:
             out.append((j.name, d))
     return out

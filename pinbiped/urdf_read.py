@@ -687,6 +687,7 @@ def _turn(robot, root, poses, spheres, notes) -> np.ndarray:
     n = normal if np.cross(normal, up) @ forward > 0 else -normal
     T = np.array([np.cross(n, up), n, up])  # rows: the new axes in old coordinates
     if np.allclose(T, np.eye(3), atol=1e-12):
+        notes.append(f"walking plane x-z as drawn ({how}; {why})")
         return np.eye(3)
     notes.append(
         f"robot drawn in another plane or facing -x ({how}; {why}): turned so that {np.round(n, 6).tolist()} (the plane normal) becomes y, "
