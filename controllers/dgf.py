@@ -640,7 +640,7 @@ def run_plan(biped: Biped, spec: PlanSpec, samples: int = 100, switch: str = "gu
             else ""
         )
         raise PinbipedError(
-            f"plan weights: Q needs {2 * n} and R {B.shape[1]} diagonal entries (the inputs of {biped.name}: {', '.join(inputs) or 'none'}),"
+            f"plan weights: Q needs {2 * n} and R {B.shape[1]} diagonal entries (inputs of {biped.name}: {', '.join(inputs) or 'none'}),"
             f" the plan gives {len(spec.Q)} and {len(spec.R)}{fix}; or give --plan FILE.toml with weights for this robot"
         )
     bad = [i + 1 for i, st in enumerate(spec.steps) if len(st.xf) != 2 * n]

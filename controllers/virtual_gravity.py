@@ -34,7 +34,8 @@ class VirtualGravity(Controller):
 
     def __init__(self, biped: Biped, phi: float):
         if not all(cm.actuated.all() for cm in biped.contacts):
-            free = [cm.model.names[j] for cm in biped.contacts[:1] for j in range(1, cm.model.njoints) if not cm.actuated[cm.model.idx_vs[j]]]
+            cm = biped.contacts[0]
+            free = [cm.model.names[j] for j in range(1, cm.model.njoints) if not cm.actuated[cm.model.idx_vs[j]]]
             raise PinbipedError(
                 f"virtual gravity needs a torque at every joint of {biped.name}; unactuated: {free} (a flat foot: "
                 "`ankle_actuated = true` and its [soles] in the spec; a joint without a motor: lock it in [reduction])"

@@ -778,9 +778,7 @@ def cmd_walk(args) -> int:
     """From a URDF to a gait walked in the simulator: passive limit cycle, else a powered gait."""
     from .validate import output_folder
     from .viz.scene import gait_scene, recording_visualizer, write_html
-    from .walk import NoGait, walk
-
-    from .walk import check_request
+    from .walk import NoGait, check_request, walk
 
     check_request(args.steps, args.slope, args.speed)  # before any work
     out = output_folder(args.out or f"{Path(args.robot).stem}_walk", "--out")

@@ -821,7 +821,7 @@ def _add_body_point(robot, root: str, poses, T, notes) -> None:
     robot.links.append(yourdfpy.Link(name=name))
     robot.joints.append(yourdfpy.Joint(name=f"{name}_joint", type="fixed", parent=root, child=name, origin=origin))
     poses[name] = poses[root] @ origin
-    notes.append(f"frame '{name}' added at {root}'s centre of mass: its frames all sit at its origin (the angle of '{root}' is measured to it)")
+    notes.append(f"frame '{name}' added at {root}'s centre of mass: its frames all sit at its origin (its angle is measured to it)")
 
 
 def _is_pitch(R: np.ndarray) -> bool:

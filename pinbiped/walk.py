@@ -240,7 +240,7 @@ def walk(
             else:
                 fp = other.fixed_point
                 tr = simulate(biped, ctrl, fp.x, contact=fp.contact, steps=steps, options=WALK_OPTIONS, progress=progress)
-                notes.append(f"the passive gait of slope {other.slope:g} rad walked on {slope:g} rad by virtual gravity (every joint driven)")
+                notes.append(f"the passive gait of slope {other.slope:g} rad walked on {slope:g} rad by virtual gravity")
                 return _walked("virtual_gravity", biped, tr, ctrl, slope, fp.multipliers, notes)
     has_motor = bool(spec.get("actuated")) or bool(spec.get("ankle_actuated"))
     if powered is None or not has_motor:
