@@ -764,7 +764,7 @@ def _powered(biped, *, slope, speed, progress, checkpoint):
     from pinbiped.controllers.gait_opt import find_powered_gait
 
     gait = find_powered_gait(biped, slope=slope, speed=speed, progress=progress, checkpoint=checkpoint)
-    return "optimised", gait.controller(biped), gait.x0, gait.contact
+    return "optimised", gait.controller(biped), gait.x0, gait.contact, gait.cycle
 
 
 def _virtual_gravity(biped, phi):
@@ -782,7 +782,11 @@ def cmd_walk(args) -> int:
 
     check_request(args.steps, args.slope, args.speed)  # before any work
     out = output_folder(args.out or f"{Path(args.robot).stem}_walk", "--out")
-    checkpoint = out / "search.npz" if args.resume or out.exists() else None
+    checkpoint = out / "search.npz"  # a powered search keeps its best iterate here
+    if args.resume and not checkpoint.exists():
+        raise PinbipedError(f"--resume: no search to resume ({checkpoint} not found)")
+    if not args.resume and checkpoint.exists():
+        checkpoint.unlink()  # a fresh search
     try:
         with _progress(None, "try", args.json, "searching a gait") as search, _progress(args.steps, "step", args.json) as bar:
             w = walk(

@@ -106,8 +106,23 @@ def _points(robot, poses) -> list[tuple[str, np.ndarray]]:
         pts = shapes[link.name]
         if not pts and not shaped(parent.get(link.name, link.name)):
             pts = [poses[link.name][:3, 3], *_inertial_point(link, poses[link.name])]
+            if link.name not in children and len(pts) == 2 and link.name in parent:
+                pts.append(_leaf_end(poses, link.name, parent[link.name], pts[1]))
         out += [(link.name, p) for p in pts]
     return out
+
+
+def _leaf_end(poses, link: str, parent: str, com: np.ndarray) -> np.ndarray:
+    """The far end of a leaf link known only by its joint and centre of mass (a shin with no shape):
+    along joint -> centre of mass, twice that distance (a uniform rod) but no longer than the
+    parent's segment (a shin as long as its thigh at most)."""
+    o = poses[link][:3, 3]
+    d = com - o
+    r = float(np.linalg.norm(d))
+    if r < 1e-9:
+        return o
+    length = min(2.0 * r, float(np.linalg.norm(o - poses[parent][:3, 3])) or 2.0 * r)
+    return o + d / r * max(length, r)
 
 
 def find_feet(robot, root: str, poses: dict[str, np.ndarray], T: np.ndarray) -> list[Foot]:

@@ -168,6 +168,16 @@ def distinct_contacts(biped) -> int:
     return len(distinct)
 
 
+def takes_a_step(biped, X: np.ndarray) -> bool:
+    """Whether any guess completes one passive step (a cheap test before the slope scan)."""
+    from .simulate import simulate_batch
+
+    c0 = biped.contact_index(biped.spec.initial_contact or biped.spec.contacts[0])
+    with np.errstate(all="ignore"):
+        runs = simulate_batch(biped, None, X, contacts=c0, steps=1, t_max=3.0)
+    return any(tr.n_steps >= 1 for tr in runs)
+
+
 def stops_at_impact(biped, X: np.ndarray, contact: int) -> bool:
     """Whether the touchdown from every guess that reaches one leaves the robot at rest (its rates
     below 0.1 % of theirs before)."""
@@ -189,6 +199,10 @@ def search(urdf_path, spec: dict, knees: dict[str, float] | None = None, slopes=
 
     why = []
     for lockable in [knees, {}] if knees else [{}]:
+        steep = _biped(urdf_path, spec, lockable, max(slopes))
+        if not takes_a_step(steep, guesses(steep, steep.contact_index(spec["initial"]["contact"]))):
+            why.append(f"slope {max(slopes):g}: no guess takes a passive step" + (" with the knees locked" if lockable else ""))
+            continue  # a torso that falls, a robot that folds: no slope will do
         for slope in slopes:
             biped = _biped(urdf_path, spec, lockable, slope)
             c0 = biped.contact_index(spec["initial"]["contact"])

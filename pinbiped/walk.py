@@ -106,9 +106,10 @@ def _spec_dict(spec_path: Path) -> dict:
     return data
 
 
-def passive(urdf: str, spec: dict, slope: float | None, progress=None):
+def passive(urdf: str, spec: dict, slope: float | None, progress=None, searched: bool = False):
     """The passive gait: the spec's start when it is one on its slope (or on ``slope``), else the
-    slope scan (only ``slope`` when given). Returns (PassiveGait or None, why)."""
+    slope scan (only ``slope`` when given; none when ``searched``: init has just scanned the same
+    slopes). Returns (PassiveGait or None, why)."""
     from .passive_gait import SLOPES, PassiveGait, _biped, knee_joints, search
     from .poincare import find_fixed_point
 
@@ -124,6 +125,8 @@ def passive(urdf: str, spec: dict, slope: float | None, progress=None):
                 return PassiveGait(s0, fp, lockable, float(tr.events[0].t), float(tr.events[0].step_length)), ""
         except PinbipedError:  # not a gait here (FixedPointError, or its perturbed robots fall): search
             pass
+    if searched and slope is None:
+        return None, "none found by init's scan of slopes"
     knees = lockable or knee_joints(urdf, spec)
     found = search(urdf, spec, knees, slopes=SLOPES if slope is None else (slope,), progress=progress)
     return found.gait, found.why
@@ -207,7 +210,7 @@ def walk(
     checkpoint: str | Path | None = None,
 ) -> Walked:
     """Find the robot's gait and walk it ``steps`` (>= 10) steps; see the module text. ``powered``:
-    ``powered(biped, slope=, speed=, progress=, checkpoint=) -> (kind, controller, x0, contact)``
+    ``powered(biped, slope=, speed=, progress=, checkpoint=) -> (kind, controller, x0, contact, cycle)``
     for robots with no passive gait (None: passive only); ``virtual(biped, phi) -> Controller``: the
     virtual-gravity law that walks the passive gait of slope phi on ``slope`` (asked for with a slope
     that has no passive gait of its own). ``progress``: a tqdm-like object updated per
@@ -221,7 +224,10 @@ def walk(
     steps, slope, speed = check_request(steps, slope, speed)
     urdf, spec_path, notes = spec_for(robot)
     spec = _spec_dict(spec_path)
-    gait, why = (None, "a speed was asked for: a powered gait") if speed is not None else passive(urdf, spec, slope, search_progress)
+    searched = bool(notes)  # init has just written the spec: its start is the passive gait if there is one
+    gait, why = (
+        (None, "a speed was asked for: a powered gait") if speed is not None else passive(urdf, spec, slope, search_progress, searched)
+    )
     if gait is not None:
         biped = _biped(urdf, spec, gait.lockable, gait.slope)
         fp = gait.fixed_point
@@ -251,12 +257,18 @@ def walk(
     if locked:
         notes.append(f"passive joints locked for the powered gait (no actuator): {', '.join(locked)}")
     biped = Biped.from_urdf(urdf, spec=parse_spec(spec, str(spec_path)), slope=s)
-    kind, ctrl, x0, contact = powered(biped, slope=s, speed=speed, progress=search_progress, checkpoint=checkpoint)
+    if checkpoint is not None:
+        Path(checkpoint).parent.mkdir(exist_ok=True)
+    try:
+        kind, ctrl, x0, contact, cycle = powered(biped, slope=s, speed=speed, progress=search_progress, checkpoint=checkpoint)
+    except PinbipedError as exc:  # the search found none: no gait, said in one line
+        raise NoGait(f"{Path(robot).name}: no gait: no passive one ({why}), and the powered search: {exc}") from None
     tr = simulate(biped, ctrl, x0, contact=contact, steps=steps, options=WALK_OPTIONS, progress=progress)
     from .poincare import FixedPointError, find_fixed_point
 
     try:
-        lam = find_fixed_point(biped, ctrl, x0, contact=contact, options=SimOptions(rtol=1e-10, atol=1e-10, record=False)).multipliers
+        opt = SimOptions(rtol=1e-10, atol=1e-10, record=False)
+        lam = find_fixed_point(biped, ctrl, x0, contact=contact, cycle=cycle, tol=1e-8, eps=3e-4, options=opt).multipliers
     except FixedPointError as exc:
         notes.append(f"the closed-loop gait's multipliers could not be computed ({exc})")
         lam = np.array([])

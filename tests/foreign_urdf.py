@@ -363,3 +363,27 @@ def rod_compass(
         + _transmission("hip")
     )
     return s + "</robot>\n"
+
+
+def rabbit() -> str:
+    """A five-link walker written as RABBIT's models are: inertias only (no shape at all), the torso
+    the root with its hips at its origin and its centre of mass above, ``revolute`` joints without
+    ``<limit>``, ROS-1 transmissions whose ``<actuator>`` has no name. RABBIT's masses and lengths."""
+
+    def link(name, mass, z, iyy):
+        return (
+            f'  <link name="{name}"><inertial><origin xyz="0 0 {z!r}"/><mass value="{mass!r}"/>'
+            f'<inertia ixx="0" ixy="0" ixz="0" iyy="{iyy!r}" iyz="0" izz="0"/></inertial></link>\n'
+        )
+
+    s = '<?xml version="1.0"?>\n<robot name="rabbit_like">\n' + link("Torso", 12.0, 0.24, 1.33)
+    for side in ("Left", "Right"):
+        s += link(f"{side}Thigh", 6.8, -0.11, 0.47) + link(f"{side}Shin", 3.2, -0.24, 0.2)
+        for joint, parent, child, z in (("Hip", "Torso", f"{side}Thigh", 0.0), ("Knee", f"{side}Thigh", f"{side}Shin", -0.4)):
+            s += (
+                f'  <joint name="{side}{joint}" type="revolute"><origin xyz="0 0 {z!r}"/><axis xyz="0 1 0"/>'
+                f'<parent link="{parent}"/><child link="{child}"/></joint>\n'
+                f'  <transmission name="{side}{joint}Transmission" type="pr2_mechanism_model/SimpleTransmission">'
+                f'<joint name="{side}{joint}"/><actuator><mechanicalReduction>50</mechanicalReduction></actuator></transmission>\n'
+            )
+    return s + "</robot>\n"

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from foreign_urdf import compass, drake_kneed_compass, drake_rimless_wheel, humanoid
+from foreign_urdf import compass, drake_kneed_compass, drake_rimless_wheel, humanoid, rabbit
 
 from pinbiped import Biped
 from pinbiped.cli import main
@@ -167,3 +167,42 @@ def test_walk_on_level_ground_drives_the_passive_gait_by_virtual_gravity(tmp_pat
     z0, z1 = doc["zmp_range"]
     assert -0.1 < z0 < z1 < 0  # a few centimetres behind the point foot: a heel that long carries it
     assert doc["foot_length_needed"] == pytest.approx(z1 - z0)
+
+
+def _powered_walk(tmp_path, capsys, text: str) -> dict:
+    urdf = tmp_path / "robot.urdf"
+    urdf.write_text(text)
+    code, doc = _json(capsys, ["walk", urdf, "--out", tmp_path / "out", "--steps", "12", "--json"])
+    assert code == 0 and doc["kind"] == "optimised" and doc["status"] == "ok" and doc["steps"] == 12
+    assert doc["step_length"] >= 0.05 and doc["max_abs_multiplier"] < 1
+    code, m = _json(capsys, ["metrics", tmp_path / "out" / "walk.npz", "--json"])
+    assert code == 0 and m["summary"]["step_length"] == pytest.approx(doc["step_length"], rel=1e-12)
+    # the walk's own honesty numbers: no slip, the stance foot pressed, the swing foot above the ground
+    assert doc["friction_ratio_max"] <= 1.0 and doc["normal_force_min"] > 0 and doc["min_swing_height"] > 0
+    for joint, tau in doc["peak_torque"].items():
+        assert tau <= doc["effort_limit"].get(joint, math.inf), joint
+    return doc
+
+
+def test_walk_finds_a_powered_gait_for_a_rabbit_like_walker(tmp_path, capsys):
+    """RABBIT's file style (no shapes, no limits): no passive gait, so an optimised gait of its hips
+    and knees, tracked with the ankle unactuated (point feet); the feet at the shins' ends."""
+    doc = _powered_walk(tmp_path, capsys, rabbit())
+    assert doc["zmp_range"] is None and set(doc["peak_torque"]) == {"LeftHip", "LeftKnee", "RightHip", "RightKnee"}
+    assert Biped.from_urdf(tmp_path / "robot.urdf").contacts[0].frame_height("RightShin_contact", np.zeros(5)) == pytest.approx(0.0)
+
+
+def test_walk_finds_a_powered_gait_for_a_humanoid_with_flat_feet(tmp_path, capsys):
+    """The humanoid's legs in the plane, flat box feet: the ankle torque keeps the ZMP on the sole."""
+    doc = _powered_walk(tmp_path, capsys, humanoid("+x"))
+    heel, toe = doc["sole"]
+    assert (heel, toe) == pytest.approx((-0.11, 0.11))
+    assert heel <= doc["zmp_range"][0] <= doc["zmp_range"][1] <= toe
+
+
+def test_walk_refuses_bad_requests_before_any_work(tmp_path, cli_error):
+    cli_error(["walk", "compass", "--steps", "5", "--out", tmp_path / "o"], "steps must be at least 10")
+    cli_error(["walk", "compass", "--speed", "-1", "--out", tmp_path / "o"], "speed")
+    cli_error(["walk", "compass", "--resume", "--out", tmp_path / "o"], "--resume: no search to resume")
+    cli_error(["walk", tmp_path / "none.urdf"], "none.urdf: not found")
+    assert not (tmp_path / "o").exists()
