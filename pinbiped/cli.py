@@ -371,7 +371,7 @@ def cmd_view(args) -> int:
 
 def _walk_biped(args, path: str, tr):
     """The robot a saved walk was walked on (``--robot`` overrides): its recorded URDF and slope, its
-    recorded spec when no spec stands beside that URDF (``pinbiped init --out elsewhere/``), and the
+    recorded spec (else the one beside that URDF), and the
     ankle torque ``learn ilc --ankle-torque`` added (recorded in the walk's metadata)."""
     from dataclasses import replace
 
@@ -379,10 +379,12 @@ def _walk_biped(args, path: str, tr):
 
     robot = args.robot or walk_robot(tr.robot, tr.urdf or tr.meta.get("urdf", ""), path)
     spec = None
-    if not args.robot and tr.spec and Path(robot).suffix == ".urdf" and not Path(robot).with_suffix(".toml").exists():
-        if not Path(tr.spec).is_file():
+    if not args.robot and tr.spec and Path(robot).suffix == ".urdf":
+        beside = Path(robot).with_suffix(".toml")
+        if Path(tr.spec).is_file():  # the spec it was walked with (walk's DIR/walk.toml, init --out elsewhere/)
+            spec = tr.spec
+        elif not beside.exists():
             raise PinbipedError(f"spec {tr.spec} recorded in {path} not found (and none beside {robot}); give --robot")
-        spec = tr.spec
     biped = Biped.from_urdf(robot, spec=spec, slope=tr.slope)
     if tr.meta.get("ankle_actuated") and not biped.spec.ankle_actuated:
         biped = Biped.from_urdf(robot, spec=replace(biped.spec, ankle_actuated=True), slope=tr.slope)
@@ -798,7 +800,7 @@ def cmd_walk(args) -> int:
                 virtual=_virtual_gravity,
                 progress=bar,
                 search_progress=search,
-                checkpoint=checkpoint,
+                out=out,
             )
     except NoGait as exc:
         if args.json:

@@ -207,15 +207,17 @@ def walk(
     virtual: Callable | None = None,
     progress=None,
     search_progress=None,
-    checkpoint: str | Path | None = None,
+    out: str | Path | None = None,
 ) -> Walked:
     """Find the robot's gait and walk it ``steps`` (>= 10) steps; see the module text. ``powered``:
     ``powered(biped, slope=, speed=, progress=, checkpoint=) -> (kind, controller, x0, contact, cycle)``
     for robots with no passive gait (None: passive only); ``virtual(biped, phi) -> Controller``: the
     virtual-gravity law that walks the passive gait of slope phi on ``slope`` (asked for with a slope
     that has no passive gait of its own). ``progress``: a tqdm-like object updated per
-    step walked; ``search_progress``: one updated while the gait is searched. Raises ``NoGait``
-    saying why."""
+    step walked; ``search_progress``: one updated while the gait is searched. ``out``: the folder
+    where a powered search keeps its checkpoint (``search.npz``, resumed when there) and a spec
+    changed for the gait (passive joints locked) is written (``walk.toml``, recorded by the walk).
+    Raises ``NoGait`` saying why."""
     from .passive_gait import _biped
     from .robot import Biped
     from .simulate import simulate
@@ -254,11 +256,16 @@ def walk(
         raise NoGait(f"{Path(robot).name}: no gait: {why}{more}")
     s = 0.0 if slope is None else slope
     spec, locked = lock_passive_joints(urdf, spec)
+    checkpoint = None
+    if out is not None:
+        Path(out).mkdir(exist_ok=True)
+        checkpoint = Path(out) / "search.npz"
     if locked:
         notes.append(f"passive joints locked for the powered gait (no actuator): {', '.join(locked)}")
-    biped = Biped.from_urdf(urdf, spec=parse_spec(spec, str(spec_path)), slope=s)
-    if checkpoint is not None:
-        Path(checkpoint).parent.mkdir(exist_ok=True)
+        if out is not None:  # the walk records the spec it was walked with
+            spec_path = write_spec_dict(Path(out) / "walk.toml", {**spec, "urdf": str(Path(urdf).resolve())})
+            notes.append(f"its spec written to {spec_path}")
+    biped = Biped.from_urdf(urdf, spec=spec_path if locked and out is not None else parse_spec(spec, str(spec_path)), slope=s)
     try:
         kind, ctrl, x0, contact, cycle = powered(biped, slope=s, speed=speed, progress=search_progress, checkpoint=checkpoint)
     except PinbipedError as exc:  # the search found none: no gait, said in one line
@@ -274,6 +281,16 @@ def walk(
         lam = np.array([])
     notes.append(f"no passive gait ({why}): powered gait found by {kind}")
     return _walked(kind, biped, tr, ctrl, s, lam, notes)
+
+
+def write_spec_dict(path: Path, spec: dict) -> Path:
+    """A spec (as a dict) written as TOML, whole or not at all."""
+    import tomli_w
+
+    from .atomic import write_text_atomically
+
+    write_text_atomically(path, "# the spec pinbiped walk walked this gait with (passive joints locked)\n" + tomli_w.dumps(spec))
+    return path
 
 
 def lock_passive_joints(urdf: str, spec: dict) -> tuple[dict, list[str]]:

@@ -132,17 +132,23 @@ def test_init_keeps_the_legs_pitch_joints_and_locks_the_rest(tmp_path):
 
 
 @pytest.mark.skipif(__import__("shutil").which("chromium") is None, reason="no chromium binary on this machine (CI installs Debian's)")
-@pytest.mark.parametrize("make", [lambda: compass(base="planar", axis_sign=1), drake_kneed_compass], ids=["compass", "kneed_compass"])
-def test_walk_html_draws_the_robot_upright_and_walking_forward_in_chromium(tmp_path, capsys, make):
+@pytest.mark.parametrize(
+    "make", [lambda: compass(base="planar", axis_sign=1), drake_kneed_compass, None], ids=["compass", "kneed_compass", "rabbit"]
+)
+def test_walk_html_draws_the_robot_upright_and_walking_forward_in_chromium(tmp_path, capsys, make, request):
     """The page ``walk`` writes, in a real headless Chromium: the robot is drawn (its legs' colours),
-    standing (taller than wide on the screen), and later further right (it walks forward)."""
+    standing (taller than wide on the screen), and moving (passive, kneed, and RABBIT's powered walk)."""
     from test_viz import _screenshot
 
-    urdf = tmp_path / "robot.urdf"
-    urdf.write_text(make())
-    code, _ = _json(capsys, ["walk", urdf, "--out", tmp_path / "out", "--steps", "10", "--json"])
-    assert code == 0
-    url = (tmp_path / "out" / "walk.html").resolve().as_uri()
+    if make is None:
+        page = request.getfixturevalue("rabbit_walk")[0] / "out" / "walk.html"
+    else:
+        urdf = tmp_path / "robot.urdf"
+        urdf.write_text(make())
+        code, _ = _json(capsys, ["walk", urdf, "--out", tmp_path / "out", "--steps", "10", "--json"])
+        assert code == 0
+        page = tmp_path / "out" / "walk.html"
+    url = page.resolve().as_uri()
     shots = [_screenshot(url, tmp_path / f"{k}.png", budget, tmp_path / f"p{k}") for k, budget in enumerate((300, 2500))]
     view = (slice(40, 380), slice(None))  # below meshcat's control bar, above the walk's text
 
@@ -173,7 +179,12 @@ def _powered_walk(tmp_path, capsys, text: str) -> dict:
     urdf = tmp_path / "robot.urdf"
     urdf.write_text(text)
     code, doc = _json(capsys, ["walk", urdf, "--out", tmp_path / "out", "--steps", "12", "--json"])
-    assert code == 0 and doc["kind"] == "optimised" and doc["status"] == "ok" and doc["steps"] == 12
+    assert code == 0
+    return _check_powered(tmp_path, capsys, doc)
+
+
+def _check_powered(tmp_path, capsys, doc: dict) -> dict:
+    assert doc["kind"] == "optimised" and doc["status"] == "ok" and doc["steps"] == 12
     assert doc["step_length"] >= 0.05 and doc["max_abs_multiplier"] < 1
     code, m = _json(capsys, ["metrics", tmp_path / "out" / "walk.npz", "--json"])
     assert code == 0 and m["summary"]["step_length"] == pytest.approx(doc["step_length"], rel=1e-12)
@@ -184,12 +195,28 @@ def _powered_walk(tmp_path, capsys, text: str) -> dict:
     return doc
 
 
-def test_walk_finds_a_powered_gait_for_a_rabbit_like_walker(tmp_path, capsys):
+@pytest.fixture(scope="module")
+def rabbit_walk(tmp_path_factory):
+    """RABBIT's file style walked once: (folder, walk's JSON)."""
+    import contextlib
+    import io
+
+    folder = tmp_path_factory.mktemp("rabbit")
+    (folder / "robot.urdf").write_text(rabbit())
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
+        code = main(["walk", str(folder / "robot.urdf"), "--out", str(folder / "out"), "--steps", "12", "--json"])
+    assert code == 0
+    return folder, json.loads(out.getvalue())
+
+
+def test_walk_finds_a_powered_gait_for_a_rabbit_like_walker(rabbit_walk, capsys):
     """RABBIT's file style (no shapes, no limits): no passive gait, so an optimised gait of its hips
     and knees, tracked with the ankle unactuated (point feet); the feet at the shins' ends."""
-    doc = _powered_walk(tmp_path, capsys, rabbit())
+    folder, doc = rabbit_walk
+    _check_powered(folder, capsys, doc)
     assert doc["zmp_range"] is None and set(doc["peak_torque"]) == {"LeftHip", "LeftKnee", "RightHip", "RightKnee"}
-    assert Biped.from_urdf(tmp_path / "robot.urdf").contacts[0].frame_height("RightShin_contact", np.zeros(5)) == pytest.approx(0.0)
+    assert Biped.from_urdf(folder / "robot.urdf").contacts[0].frame_height("RightShin_contact", np.zeros(5)) == pytest.approx(0.0)
 
 
 def test_walk_finds_a_powered_gait_for_a_humanoid_with_flat_feet(tmp_path, capsys):
