@@ -620,7 +620,7 @@ def cmd_urdf(args) -> int:
 def cmd_init(args) -> int:
     from .init_spec import write_spec
 
-    out, messages = write_spec(args.urdf, args.out, args.force)
+    out, messages, _ = write_spec(args.urdf, args.out, args.force)
     for m in messages:
         print(f"init: {m}", file=sys.stderr)
     target = args.urdf if out.resolve() == Path(args.urdf).resolve().with_suffix(".toml") else out

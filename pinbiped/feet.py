@@ -193,12 +193,19 @@ def _sensor(name: str) -> bool:
     return any(w in name.lower() for w in _SENSOR_NAMES)
 
 
+def _is_point(link) -> bool:
+    """A link whose shapes are all small spheres (a contact point drawn as a dot), or none."""
+    shapes = [g.geometry for g in list(link.collisions) + list(link.visuals) if g.geometry is not None]
+    return all(g.sphere is not None and (g.sphere.radius or 0.0) <= 0.02 for g in shapes)
+
+
 def _body(robot, link: str) -> str:
-    """``link``, or for a frame-only link (no mass, welded) the body link it is welded to."""
+    """``link``, or for a frame-only link (no mass, welded: a sensor, a contact point) the body link
+    it is welded to."""
     parent = {j.child: j for j in robot.joints}
     links = {lk.name: lk for lk in robot.links}
     while link in parent and parent[link].type == "fixed" and not (links[link].inertial and (links[link].inertial.mass or 0) > 0):
-        if (links[link].collisions or links[link].visuals) and not _sensor(link):
+        if not (_is_point(links[link]) or _sensor(link)):
             break
         link = parent[link].parent
     return link

@@ -314,23 +314,23 @@ def guess_spec(urdf_path: str | Path, lock: dict[str, float] | None = None) -> d
     return spec
 
 
-def find_start(urdf_path: str | Path, spec: dict, progress=None) -> tuple[list[float] | None, str, dict[str, float]]:
+def find_start(urdf_path: str | Path, spec: dict, progress=None) -> tuple[list[float] | None, str, dict[str, float], str]:
     """The start state (view coordinates) of the robot's passive gait (``passive_gait.search``: its
     slope, its contact and, for a robot with knee stops, the knees lockable are set in ``spec``).
     Without one, a standing posture (legs split, at rest) and a message saying why. Returns (x0 or
-    None, message, the knees found: joint -> stop [rad])."""
+    None, message, the knees found: joint -> stop [rad], why there is no passive gait or "")."""
     from .passive_gait import knee_joints, search, standing
 
     if "view" not in spec:
-        return None, "no [view] could be made: give x0 in the pinned coordinates", {}
+        return None, "no [view] could be made: give x0 in the pinned coordinates", {}, "no [view]"
     try:
         knees = knee_joints(urdf_path, spec)
         found = search(urdf_path, spec, knees, progress=progress)
     except PinbipedError as exc:
-        return None, f"the starter spec does not load yet: {exc}", {}
+        return None, f"the starter spec does not load yet: {exc}", {}, str(exc)
     if found.gait is None:
-        why = f"no passive gait: {found.why}; the start state stands (run `pinbiped walk` for a powered gait)"
-        return standing(urdf_path, spec), why, knees
+        msg = f"no passive gait: {found.why}; the start state stands (run `pinbiped walk` for a powered gait)"
+        return standing(urdf_path, spec), msg, knees, found.why
     g = found.gait
     spec["initial"]["slope"] = g.slope
     spec["initial"]["contact"] = spec["contacts"][g.fixed_point.contact]
@@ -343,11 +343,13 @@ def find_start(urdf_path: str | Path, spec: dict, progress=None) -> tuple[list[f
         f"the start state is the passive gait on slope {g.slope:g} rad{kneed}: period {g.period:.6g} s, step {g.step_length:.4g} m,"
         f" |multipliers| up to {lam:.3f}",
         knees,
+        "",
     )
 
 
-def write_spec(urdf_path: str | Path, out: str | Path | None = None, force: bool = False) -> tuple[Path, list[str]]:
-    """Write the starter spec beside the URDF (same stem, .toml) or to ``out``; returns (path, messages)."""
+def write_spec(urdf_path: str | Path, out: str | Path | None = None, force: bool = False) -> tuple[Path, list[str], str]:
+    """Write the starter spec beside the URDF (same stem, .toml) or to ``out``; returns (path,
+    messages, why it has no passive gait or "")."""
     import tomli_w
 
     from .atomic import write_text_atomically
@@ -359,7 +361,7 @@ def write_spec(urdf_path: str | Path, out: str | Path | None = None, force: bool
     spec = guess_spec(urdf_path)
     if Path(urdf_path).resolve().parent != out.resolve().parent:
         spec["urdf"] = str(Path(urdf_path).resolve())
-    x0, msg, knees = find_start(urdf_path, spec)
+    x0, msg, knees, why = find_start(urdf_path, spec)
     if x0 is not None:
         spec["initial"]["x0"] = x0
     text = tomli_w.dumps(spec)
@@ -377,7 +379,7 @@ def write_spec(urdf_path: str | Path, out: str | Path | None = None, force: bool
         f"# init: {msg}\n"
     )
     write_text_atomically(out, header + text)
-    return out, [msg]
+    return out, [msg], why
 
 
 _KNEES = (

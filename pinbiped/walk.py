@@ -78,21 +78,21 @@ class Walked:
         }
 
 
-def spec_for(robot: str) -> tuple[str, Path, list[str]]:
-    """(URDF path, spec path, notes) of a robot, writing the starter spec with ``init`` when a URDF
-    has none beside it."""
+def spec_for(robot: str) -> tuple[str, Path, list[str], str | None]:
+    """(URDF path, spec path, notes, why init found no passive gait: None when init did not run) of
+    a robot, writing the starter spec with ``init`` when a URDF has none beside it."""
     from .init_spec import write_spec
     from .robot import _resolve, _spec_urdf
     from .spec import load_spec
 
     urdf, spec_path = _resolve(robot)
-    notes = []
+    notes, why = [], None
     if urdf is not None and not spec_path.exists():
-        spec_path, msgs = write_spec(urdf)
+        spec_path, msgs, why = write_spec(urdf)
         notes += [f"spec written to {spec_path} (pinbiped init)", *msgs]
     if urdf is None:
         urdf = _spec_urdf(load_spec(spec_path), spec_path)
-    return str(urdf), spec_path, notes
+    return str(urdf), spec_path, notes, why
 
 
 def _spec_dict(spec_path: Path) -> dict:
@@ -106,10 +106,10 @@ def _spec_dict(spec_path: Path) -> dict:
     return data
 
 
-def passive(urdf: str, spec: dict, slope: float | None, progress=None, searched: bool = False):
+def passive(urdf: str, spec: dict, slope: float | None, progress=None, init_why: str | None = None):
     """The passive gait: the spec's start when it is one on its slope (or on ``slope``), else the
-    slope scan (only ``slope`` when given; none when ``searched``: init has just scanned the same
-    slopes). Returns (PassiveGait or None, why)."""
+    slope scan (only ``slope`` when given; none when init has just scanned the same slopes and said
+    why it found none: ``init_why``). Returns (PassiveGait or None, why)."""
     from .passive_gait import SLOPES, PassiveGait, _biped, knee_joints, search
     from .poincare import find_fixed_point
 
@@ -125,8 +125,8 @@ def passive(urdf: str, spec: dict, slope: float | None, progress=None, searched:
                 return PassiveGait(s0, fp, lockable, float(tr.events[0].t), float(tr.events[0].step_length)), ""
         except PinbipedError:  # not a gait here (FixedPointError, or its perturbed robots fall): search
             pass
-    if searched and slope is None:
-        return None, "none found by init's scan of slopes"
+    if init_why and slope is None:
+        return None, init_why
     knees = lockable or knee_joints(urdf, spec)
     found = search(urdf, spec, knees, slopes=SLOPES if slope is None else (slope,), progress=progress)
     return found.gait, found.why
@@ -224,12 +224,12 @@ def walk(
     from .spec import parse_spec
 
     steps, slope, speed = check_request(steps, slope, speed)
-    urdf, spec_path, notes = spec_for(robot)
+    urdf, spec_path, notes, init_why = spec_for(robot)
     spec = _spec_dict(spec_path)
-    searched = bool(notes)  # init has just written the spec: its start is the passive gait if there is one
-    gait, why = (
-        (None, "a speed was asked for: a powered gait") if speed is not None else passive(urdf, spec, slope, search_progress, searched)
-    )
+    if speed is not None:
+        gait, why = None, "a speed was asked for: a powered gait"
+    else:
+        gait, why = passive(urdf, spec, slope, search_progress, init_why)
     if gait is not None:
         biped = _biped(urdf, spec, gait.lockable, gait.slope)
         fp = gait.fixed_point

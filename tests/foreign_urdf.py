@@ -387,3 +387,44 @@ def rabbit() -> str:
                 f'<joint name="{side}{joint}"/><actuator><mechanicalReduction>50</mechanicalReduction></actuator></transmission>\n'
             )
     return s + "</robot>\n"
+
+
+def flamingo() -> str:
+    """A planar walker as Drake's Spring Flamingo is written: a torso whose hips sit at its origin
+    (its centre of mass above), hips and knees with transmissions, passive ankles (no transmission,
+    a ``<dynamics damping>`` and a Drake ``<force_element>`` torsional spring), each foot's ground
+    points as zero-radius collision spheres on links named ``*_forward_contact_point`` (toe) and
+    ``*_rear_contact_point`` (heel), the toe 0.17 m ahead of the ankle, the heel 0.06 m behind."""
+
+    def link(name, mass, z, inertia=0.01):
+        return (
+            f'  <link name="{name}"><inertial><origin xyz="0 0 {z!r}"/><mass value="{mass!r}"/>'
+            f'<inertia ixx="{inertia!r}" ixy="0" ixz="0" iyy="{inertia!r}" iyz="0" izz="{inertia!r}"/></inertial></link>\n'
+        )
+
+    def joint(name, kind, parent, child, xyz, extra=""):
+        return (
+            f'  <joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/><origin xyz="{xyz}"/>'
+            f'<axis xyz="0 1 0"/>{extra}</joint>\n'
+        )
+
+    s = '<?xml version="1.0"?>\n<robot name="flamingo_like">\n' + link("base_link", 12.0, 0.2, 0.25)
+    for side, y in (("left", -0.12), ("right", 0.12)):
+        s += link(f"{side}_upper_leg", 0.5, -0.21) + joint(f"{side}_hip", "continuous", "base_link", f"{side}_upper_leg", f"0 {y!r} 0")
+        s += link(f"{side}_lower_leg", 0.5, -0.21) + joint(
+            f"{side}_knee", "continuous", f"{side}_upper_leg", f"{side}_lower_leg", "0 0 -0.42"
+        )
+        s += link(f"{side}_foot", 0.35, -0.05, 0.0015)
+        s += joint(f"{side}_ankle", "continuous", f"{side}_lower_leg", f"{side}_foot", "0 0 -0.42", '<dynamics damping="0.1"/>')
+        s += (
+            f'  <force_element name="{side}_spring"><torsional_spring stiffness="0.1" rest_angle="0">'
+            f'<joint name="{side}_ankle"/></torsional_spring></force_element>\n'
+        )
+        for point, x in (("forward", 0.17), ("rear", -0.06)):
+            s += (
+                f'  <link name="{side}_{point}_contact_point"><collision><geometry><sphere radius="0"/></geometry></collision></link>\n'
+                f'  <joint name="{side}_{point}_j" type="fixed"><parent link="{side}_foot"/><child link="{side}_{point}_contact_point"/>'
+                f'<origin xyz="{x!r} 0 -0.08"/></joint>\n'
+            )
+        s += _transmission(f"{side}_hip") + _transmission(f"{side}_knee")
+    return s + "</robot>\n"

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from foreign_urdf import compass, drake_kneed_compass, drake_rimless_wheel, humanoid, rabbit
+from foreign_urdf import compass, drake_kneed_compass, drake_rimless_wheel, flamingo, humanoid, rabbit
 
 from pinbiped import Biped
 from pinbiped.cli import main
@@ -233,3 +233,19 @@ def test_walk_refuses_bad_requests_before_any_work(tmp_path, cli_error):
     cli_error(["walk", "compass", "--resume", "--out", tmp_path / "o"], "--resume: no search to resume")
     cli_error(["walk", tmp_path / "none.urdf"], "none.urdf: not found")
     assert not (tmp_path / "o").exists()
+
+
+def test_walk_locks_passive_ankles_for_a_powered_gait_and_records_its_spec(tmp_path, capsys):
+    """Spring Flamingo's style: a sole from each foot's toe and heel points (0.23 m, its contact at
+    the middle), the passive ankles locked for the powered gait (said, and the spec walked with
+    written to DIR/walk.toml, which view and metrics then use), the ZMP inside that sole."""
+    r = read_urdf(flamingo(), is_text=True)
+    assert r.feet == ("left_foot_sole", "right_foot_sole") and r.soles["left_foot_sole"] == pytest.approx((-0.115, 0.115))
+    assert r.passive["left_ankle"]["stiffness"] == 0.1 and r.passive["left_ankle"]["damping"] == 0.1
+    doc = _powered_walk(tmp_path, capsys, flamingo())
+    assert any("passive joints locked for the powered gait (no actuator): left_ankle, right_ankle" in n for n in doc["notes"])
+    spec = (tmp_path / "out" / "walk.toml").read_text()
+    assert "left_ankle = " in spec and "right_ankle = " in spec
+    heel, toe = doc["sole"]
+    assert heel <= doc["zmp_range"][0] <= doc["zmp_range"][1] <= toe
+    assert main(["view", str(tmp_path / "out" / "walk.npz"), "--html", str(tmp_path / "v.html")]) == 0
