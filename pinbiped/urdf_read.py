@@ -481,14 +481,7 @@ def _strip_base(robot, root: str, notes: list[str], actuated=lambda j: False) ->
         others = [world_axis(k) for k in robot.joints if k.parent in below and k.type in ("revolute", "continuous")]
         if not others:
             return True
-        groups: list[list[np.ndarray]] = []
-        for a in others:
-            for g in groups:
-                if _parallel(a, g[0]):
-                    g.append(a)
-                    break
-            else:
-                groups.append([a])
+        groups = _axis_groups(others)
         best = max(len(g) for g in groups)
         return any(_parallel(world_axis(j), g[0]) for g in groups if len(g) == best)
 
@@ -607,10 +600,8 @@ def _sphere_points(robot) -> list[tuple[str, np.ndarray, float]]:
     return out
 
 
-def _joint_vote(robot, poses, near: np.ndarray | None = None) -> np.ndarray | None:
-    """The revolute axis in the zero pose closest to ``near`` (the legs' lateral axis) within 25°,
-    else the most common one (a planar model's one pitch axis), or None."""
-    axes = [_snap(poses[j.child][:3, :3] @ _axis(j)) for j in robot.joints if j.type in ("revolute", "continuous")]
+def _axis_groups(axes: list[np.ndarray]) -> list[list[np.ndarray]]:
+    """Axes grouped by direction (parallel or opposite), in order of first appearance."""
     groups: list[list[np.ndarray]] = []
     for a in axes:
         for g in groups:
@@ -619,6 +610,13 @@ def _joint_vote(robot, poses, near: np.ndarray | None = None) -> np.ndarray | No
                 break
         else:
             groups.append([a])
+    return groups
+
+
+def _joint_vote(robot, poses, near: np.ndarray | None = None) -> np.ndarray | None:
+    """The revolute axis in the zero pose closest to ``near`` (the legs' lateral axis) within 25°,
+    else the most common one (a planar model's one pitch axis), or None."""
+    groups = _axis_groups([_snap(poses[j.child][:3, :3] @ _axis(j)) for j in robot.joints if j.type in ("revolute", "continuous")])
     if not groups:
         return None
     if near is not None:  # of the axes within 25° of the lateral axis, the most common
