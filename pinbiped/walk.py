@@ -218,11 +218,6 @@ def walk(
     where a powered search keeps its checkpoint (``search.npz``, resumed when there) and a spec
     changed for the gait (passive joints locked) is written (``walk.toml``, recorded by the walk).
     Raises ``NoGait`` saying why."""
-    from .passive_gait import _biped
-    from .robot import Biped
-    from .simulate import simulate
-    from .spec import parse_spec
-
     steps, slope, speed = check_request(steps, slope, speed)
     urdf, spec_path, notes, init_why = spec_for(robot)
     spec = _spec_dict(spec_path)
@@ -230,57 +225,80 @@ def walk(
         gait, why = None, "a speed was asked for: a powered gait"
     else:
         gait, why = passive(urdf, spec, slope, search_progress, init_why)
+    run = _Run(urdf, spec, steps, progress, notes)
     if gait is not None:
-        biped = _biped(urdf, spec, gait.lockable, gait.slope)
-        fp = gait.fixed_point
-        tr = simulate(biped, None, fp.x, contact=fp.contact, steps=steps, options=WALK_OPTIONS, progress=progress)
         if gait.lockable and not spec.get("lockable"):
             notes.append(f"knees {', '.join(gait.lockable)} locked at their stops (add the spec's [lockable] table to walk it)")
-        return _walked("passive", biped, tr, None, gait.slope, fp.multipliers, notes)
+        return run.walk(
+            "passive", gait.slope, None, gait.fixed_point.x, gait.fixed_point.contact, gait.fixed_point.multipliers, gait.lockable
+        )
     if slope is not None and speed is None and virtual is not None:  # its passive gait on another slope, made level by torques
         other, _ = passive(urdf, spec, None, search_progress)
         if other is not None and other.slope != slope:
-            biped = _biped(urdf, spec, other.lockable, slope)
             try:
-                ctrl = virtual(biped, other.slope)
+                ctrl = virtual(run.biped(other.lockable, slope), other.slope)
             except PinbipedError as exc:
                 notes.append(f"its passive gait on slope {other.slope:g} rad needs {exc}")
             else:
-                fp = other.fixed_point
-                tr = simulate(biped, ctrl, fp.x, contact=fp.contact, steps=steps, options=WALK_OPTIONS, progress=progress)
                 notes.append(f"the passive gait of slope {other.slope:g} rad walked on {slope:g} rad by virtual gravity")
-                return _walked("virtual_gravity", biped, tr, ctrl, slope, fp.multipliers, notes)
+                fp = other.fixed_point
+                return run.walk("virtual_gravity", slope, ctrl, fp.x, fp.contact, fp.multipliers, other.lockable)
     has_motor = bool(spec.get("actuated")) or bool(spec.get("ankle_actuated"))
     if powered is None or not has_motor:
         more = "" if has_motor else "; it has no actuated joint for a powered gait"
         raise NoGait(f"{Path(robot).name}: no gait: {why}{more}")
-    s = 0.0 if slope is None else slope
-    spec, locked = lock_passive_joints(urdf, spec)
+    return _walk_powered(run, spec_path, 0.0 if slope is None else slope, speed, powered, search_progress, out, why)
+
+
+class _Run:
+    """What every kind of gait shares: the robot on a slope, walked closed loop and measured."""
+
+    def __init__(self, urdf: str, spec: dict, steps: int, progress, notes: list[str]):
+        self.urdf, self.spec, self.steps, self.progress, self.notes = urdf, spec, steps, progress, notes
+
+    def biped(self, lockable: dict[str, float], slope: float):
+        from .passive_gait import _biped
+
+        return _biped(self.urdf, self.spec, lockable, slope)
+
+    def walk(self, kind: str, slope: float, ctrl, x0, contact: int, multipliers, lockable=None, biped=None) -> Walked:
+        from .simulate import simulate
+
+        biped = biped or self.biped(lockable or {}, slope)
+        tr = simulate(biped, ctrl, x0, contact=contact, steps=self.steps, options=WALK_OPTIONS, progress=self.progress)
+        return _walked(kind, biped, tr, ctrl, slope, multipliers, self.notes)
+
+
+def _walk_powered(run: _Run, spec_path: Path, slope: float, speed, powered, search_progress, out, why: str) -> Walked:
+    """The powered gait (``powered``) with the joints that have no actuator locked, walked and its
+    closed-loop multipliers computed (two steps for a robot whose pinned models differ)."""
+    from .poincare import find_fixed_point
+    from .robot import Biped
+    from .spec import parse_spec
+
+    spec, locked = lock_passive_joints(run.urdf, run.spec)
     checkpoint = None
     if out is not None:
         Path(out).mkdir(exist_ok=True)
         checkpoint = Path(out) / "search.npz"
     if locked:
-        notes.append(f"passive joints locked for the powered gait (no actuator): {', '.join(locked)}")
+        run.notes.append(f"passive joints locked for the powered gait (no actuator): {', '.join(locked)}")
         if out is not None:  # the walk records the spec it was walked with
-            spec_path = write_spec_dict(Path(out) / "walk.toml", {**spec, "urdf": str(Path(urdf).resolve())})
-            notes.append(f"its spec written to {spec_path}")
-    biped = Biped.from_urdf(urdf, spec=spec_path if locked and out is not None else parse_spec(spec, str(spec_path)), slope=s)
+            spec_path = write_spec_dict(Path(out) / "walk.toml", {**spec, "urdf": str(Path(run.urdf).resolve())})
+            run.notes.append(f"its spec written to {spec_path}")
+    biped = Biped.from_urdf(run.urdf, spec=spec_path if locked and out is not None else parse_spec(spec, str(spec_path)), slope=slope)
     try:
-        kind, ctrl, x0, contact, cycle = powered(biped, slope=s, speed=speed, progress=search_progress, checkpoint=checkpoint)
+        kind, ctrl, x0, contact, cycle = powered(biped, slope=slope, speed=speed, progress=search_progress, checkpoint=checkpoint)
     except PinbipedError as exc:  # the search found none: no gait, said in one line
-        raise NoGait(f"{Path(robot).name}: no gait: no passive one ({why}), and the powered search: {exc}") from None
-    tr = simulate(biped, ctrl, x0, contact=contact, steps=steps, options=WALK_OPTIONS, progress=progress)
-    from .poincare import FixedPointError, find_fixed_point
-
+        raise NoGait(f"{Path(run.urdf).name}: no gait: no passive one ({why}), and the powered search: {exc}") from None
     try:
         opt = SimOptions(rtol=1e-10, atol=1e-10, record=False)
         lam = find_fixed_point(biped, ctrl, x0, contact=contact, cycle=cycle, tol=1e-8, eps=3e-4, options=opt).multipliers
-    except FixedPointError as exc:
-        notes.append(f"the closed-loop gait's multipliers could not be computed ({exc})")
+    except PinbipedError as exc:  # no convergence, or a perturbed robot falls: the walk still stands
+        run.notes.append(f"the closed-loop gait's multipliers could not be computed ({exc})")
         lam = np.array([])
-    notes.append(f"no passive gait ({why}): powered gait found by {kind}")
-    return _walked(kind, biped, tr, ctrl, s, lam, notes)
+    run.notes.append(f"no passive gait ({why}): powered gait found by {kind}")
+    return run.walk(kind, slope, ctrl, x0, contact, lam, biped=biped)
 
 
 def write_spec_dict(path: Path, spec: dict) -> Path:
