@@ -249,3 +249,14 @@ def test_walk_locks_passive_ankles_for_a_powered_gait_and_records_its_spec(tmp_p
     heel, toe = doc["sole"]
     assert heel <= doc["zmp_range"][0] <= doc["zmp_range"][1] <= toe
     assert main(["view", str(tmp_path / "out" / "walk.npz"), "--html", str(tmp_path / "v.html")]) == 0
+
+
+def test_check_says_how_it_decided_the_plane_and_the_feet(tmp_path, capsys):
+    urdf = tmp_path / "h.urdf"
+    urdf.write_text(humanoid("-x"))
+    assert main(["init", str(urdf)]) == 0
+    code, d = _json(capsys, ["check", urdf, "--json"])
+    assert code == 0 and d["ok"] and d["contacts"] == ["left_foot_sole", "right_foot_sole"]
+    notes = " | ".join(d["notes"])
+    assert "lateral axis from" in notes and "the knees (left_knee, right_knee) bend the feet back" in notes
+    assert "feet from the lowest geometry of each leg: left_foot_sole (sole -0.110..+0.110 m)" in notes
