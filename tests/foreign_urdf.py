@@ -261,13 +261,15 @@ def drake_kneed_compass(mH: float = 10.0, m: float = 2.5, l: float = 0.5) -> str
     return s + "</robot>\n"
 
 
-def humanoid(facing: str = "+x", fingers: int = 5, imu: bool = True) -> str:
+def humanoid(facing: str = "+x", fingers: int = 5, imu: bool = True, waist: bool = False, sphere_feet: bool = False) -> str:
     """A small 3D humanoid as robot toolchains write it: a pelvis root, legs of hip yaw, roll, pitch,
     knee (stop at 0, bending back), ankle pitch and roll, box feet reaching further ahead of the
     ankle than behind, IMU links on the pelvis and each foot, arms of shoulder pitch and roll and an
     elbow (stop at 0, bending forward), ``fingers`` pitch-axis finger joints per hand (they outnumber
     the legs' pitch joints), a head. ``facing``: where it looks, '+x', '-x' or '+y' (then its lateral
-    axis is x: drawn in the y-z plane)."""
+    axis is x: drawn in the y-z plane). ``waist``: both legs hang from a hip body on a waist yaw
+    joint (Hubo); ``sphere_feet``: each foot is four zero-radius collision spheres at its corners
+    (Atlas, G1) instead of a box."""
     turn = {"+x": (1, 0, 0, 1), "-x": (-1, 0, 0, -1), "+y": (0, -1, 1, 0)}[facing]  # (forward, lateral) in the file's x-y
 
     def xy(fx: float, ly: float) -> tuple[float, float]:  # forward fx and left ly in the file's frame
@@ -298,6 +300,8 @@ def humanoid(facing: str = "+x", fingers: int = 5, imu: bool = True) -> str:
         return f'  <joint name="{name}" type="fixed"><parent link="{parent}"/><child link="{child}"/><origin xyz="{xyz}"/></joint>\n'
 
     s = '<?xml version="1.0"?>\n<robot name="toy_humanoid">\n' + link("pelvis", 8.0, "0 0 0.05", inertia=0.05)
+    if waist:
+        s += link("hip_body", 1.0) + joint("waist_yaw", "revolute", "pelvis", "hip_body", "0 0 0", "0 0 1", -1.0, 1.0)
     if imu:
         s += '  <link name="pelvis_imu_link"/>\n' + fixed("pelvis_imu_joint", "pelvis", "pelvis_imu_link", v(0, 0, -0.08))
     s += link("torso", 12.0, "0 0 0.2", inertia=0.2) + fixed("waist", "pelvis", "torso", "0 0 0.1")
@@ -305,7 +309,7 @@ def humanoid(facing: str = "+x", fingers: int = 5, imu: bool = True) -> str:
     for side, sign in (("left", 1.0), ("right", -1.0)):
         hip = f"{side}_hip"
         s += link(f"{hip}_yaw_link", 0.5) + joint(
-            f"{hip}_yaw", "revolute", "pelvis", f"{hip}_yaw_link", v(0, sign * 0.1, -0.05), ax("yaw"), -0.5, 0.5
+            f"{hip}_yaw", "revolute", "hip_body" if waist else "pelvis", f"{hip}_yaw_link", v(0, sign * 0.1, -0.05), ax("yaw"), -0.5, 0.5
         )
         s += link(f"{hip}_roll_link", 0.5) + joint(
             f"{hip}_roll", "revolute", f"{hip}_yaw_link", f"{hip}_roll_link", "0 0 0", ax("roll"), -0.4, 0.4
@@ -317,7 +321,17 @@ def humanoid(facing: str = "+x", fingers: int = 5, imu: bool = True) -> str:
         s += link(f"{side}_ankle_link", 0.3) + joint(
             f"{side}_ankle_pitch", "revolute", f"{side}_shank", f"{side}_ankle_link", "0 0 -0.4", ax("pitch"), -0.8, 0.8
         )
-        s += link(f"{side}_foot", 1.0, v(0.03, 0, -0.05), box=(v(0.04, 0, -0.05), "{} {} 0.02".format(*(abs(c) for c in xy(0.22, 0.1)))))
+        if sphere_feet:
+            corners = "".join(
+                f'<collision><origin xyz="{v(fx, ly, -0.06)}"/><geometry><sphere radius="0"/></geometry></collision>'
+                for fx in (-0.07, 0.15)
+                for ly in (-0.05, 0.05)
+            )
+            s += link(f"{side}_foot", 1.0, v(0.03, 0, -0.05)).replace("</inertial></link>", f"</inertial>{corners}</link>")
+        else:
+            s += link(
+                f"{side}_foot", 1.0, v(0.03, 0, -0.05), box=(v(0.04, 0, -0.05), "{} {} 0.02".format(*(abs(c) for c in xy(0.22, 0.1))))
+            )
         s += joint(f"{side}_ankle_roll", "revolute", f"{side}_ankle_link", f"{side}_foot", "0 0 0", ax("roll"), -0.4, 0.4)
         if imu:
             s += f'  <link name="{side}_foot_imu"/>\n' + fixed(

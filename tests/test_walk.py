@@ -99,10 +99,12 @@ def test_an_eight_spoke_wheel_walks(tmp_path, capsys):
     assert doc["max_abs_multiplier"] == pytest.approx(math.cos(math.pi / 4) ** 2, abs=1e-4)
 
 
-@pytest.mark.parametrize("facing", ["+x", "-x", "+y"])
-def test_the_walking_plane_and_forward_come_from_the_legs(tmp_path, facing):
+@pytest.mark.parametrize("facing, style", [("+x", {}), ("-x", {}), ("+y", {}), ("+x", {"waist": True}), ("-x", {"sphere_feet": True})])
+def test_the_walking_plane_and_forward_come_from_the_legs(tmp_path, facing, style):
+    """Drawn facing +x, -x or +y; both legs under a waist joint (Hubo); feet as four sole spheres
+    (Atlas, G1)."""
     urdf = tmp_path / "h.urdf"
-    urdf.write_text(humanoid(facing))
+    urdf.write_text(humanoid(facing, **style))
     r = read_urdf(str(urdf))
     # ten finger joints about the lateral axis plus elbows: the legs decide, not a vote of all axes
     forward = {"+x": [1, 0, 0], "-x": [-1, 0, 0], "+y": [0, 1, 0]}[facing]
