@@ -22,7 +22,6 @@ from .errors import PinbipedError
 from .poincare import FixedPoint
 
 SLOPES = (0.05, 0.03, 0.07, 0.02, 0.09, 0.04, 0.06, 0.08, 0.1, 0.01)  # [rad] the order they are tried in
-_STRAIGHT = 0.15  # [rad] a leg joint's stop this close to 0 is its straight pose (a knee)
 
 
 @dataclass(frozen=True)
@@ -45,25 +44,12 @@ class Search:
     why: str = ""
 
 
-def _stop(j) -> float | None:
-    """A joint's stop at its straight pose [rad] (within _STRAIGHT of 0, room on the other side), or None."""
-    lim = j.limit
-    if j.type not in ("revolute", "continuous") or lim is None:
-        return None
-    lo = -math.inf if lim.lower is None else float(lim.lower)
-    hi = math.inf if lim.upper is None else float(lim.upper)
-    if abs(lo) < _STRAIGHT and hi - lo > 0.5:
-        return lo
-    if abs(hi) < _STRAIGHT and hi - lo > 0.5:
-        return hi
-    return None
-
-
 def knee_joints(urdf_path, spec: dict) -> dict[str, float]:
     """Knees for a spec's ``lockable`` table: the legs' joints (not locked by [reduction]) with a stop
     at their straight pose, in any style (a revolute limit near 0, a one-sided limit, or a
     ``continuous`` joint whose mirror twin has such a stop: it gets the twin's), one on each leg.
     {} if there are none or they do not pair up with the contacts."""
+    from .plane import straight_stop
     from .robot import Biped
     from .sides import mirror_of
     from .spec import parse_spec
@@ -71,7 +57,7 @@ def knee_joints(urdf_path, spec: dict) -> dict[str, float]:
 
     robot = read_urdf(str(urdf_path)).urdf.robot
     joints = {j.name: j for j in robot.joints if j.type != "fixed" and j.name not in spec.get("reduction", {})}
-    knees = {n: s for n, j in joints.items() if (s := _stop(j)) is not None}
+    knees = {n: s for n, j in joints.items() if (s := straight_stop(j)) is not None}
     for n in list(knees):
         twin = mirror_of(n, set(joints))
         if twin is not None and twin not in knees:

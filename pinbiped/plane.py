@@ -65,6 +65,21 @@ def _ancestors(robot, link: str) -> set[str]:
     return out
 
 
+def straight_stop(j) -> float | None:
+    """A joint's stop at its straight pose [rad]: a limit within _STRAIGHT of 0 with more than 0.5
+    rad of room on its other side (a knee's), or None."""
+    lim = j.limit
+    if j.type not in ("revolute", "continuous") or lim is None:
+        return None
+    lo = -math.inf if lim.lower is None else float(lim.lower)
+    hi = math.inf if lim.upper is None else float(lim.upper)
+    if abs(lo) < _STRAIGHT and hi - lo > 0.5:
+        return lo
+    if abs(hi) < _STRAIGHT and hi - lo > 0.5:
+        return hi
+    return None
+
+
 def knee_flexions(robot, poses: dict[str, np.ndarray], axis_of, feet: list[str]) -> list[tuple[str, np.ndarray]]:
     """(joint, displacement of its leg's lowest link origin per radian of flexion) for each joint
     above a foot with a stop at 0 and room on one side only (a knee, or an ankle's pitch), in the
@@ -74,18 +89,11 @@ def knee_flexions(robot, poses: dict[str, np.ndarray], axis_of, feet: list[str])
     for j in robot.joints:
         if j.name not in on_legs:
             continue
-        lim = j.limit
-        if j.type not in ("revolute", "continuous") or lim is None or lim.lower is None or lim.upper is None:
+        stop = straight_stop(j)
+        if stop is None:
             continue
-        lo, hi = float(lim.lower), float(lim.upper)
-        if not (math.isfinite(lo) or math.isfinite(hi)):
-            continue
-        if abs(lo) < _STRAIGHT and hi > 0.5:
-            side = 1.0
-        elif abs(hi) < _STRAIGHT and lo < -0.5:
-            side = -1.0
-        else:
-            continue
+        lower = j.limit.lower
+        side = 1.0 if lower is not None and stop == float(lower) else -1.0  # the free side: above a lower stop
         links = {lk.name: lk for lk in robot.links}
         below = [p for n in _subtree(robot, j.child) for p in (poses[n][:3, 3], *link_points(links[n], poses[n]))]
         lowest = min(below, key=lambda p: p[2])

@@ -155,12 +155,11 @@ def effort_limits(biped) -> dict[str, float]:
     return out
 
 
-def honesty(biped, traj, mu: float | None = None) -> dict:
+def honesty(biped, traj, m: dict) -> dict:
     """What the walk itself shows: friction ratio, ZMP range against the sole, the lowest swing-foot
-    height, peak joint torques against their effort limits."""
-    from .metrics import has_ankle_motor, step_metrics, summary
+    height, peak joint torques against their effort limits. ``m``: the walk's ``metrics.summary``."""
+    from .metrics import has_ankle_motor
 
-    m = summary(step_metrics(biped, traj), mu=mu)
     peak = {}
     for c, cmc in enumerate(biped.contacts):
         rows = np.flatnonzero(traj.contact == c)
@@ -340,5 +339,15 @@ def _walked(kind: str, biped, tr, ctrl, slope: float, multipliers, notes: list[s
         raise NoGait(f"{biped.name}: the {kind} gait did not complete a step ({tr.status}: {tr.reason})")
     m = summary(step_metrics(biped, tr))
     return Walked(
-        kind, biped, tr, ctrl, slope, m["period"], m["step_length"], m["speed"], np.asarray(multipliers), honesty(biped, tr), tuple(notes)
+        kind,
+        biped,
+        tr,
+        ctrl,
+        slope,
+        m["period"],
+        m["step_length"],
+        m["speed"],
+        np.asarray(multipliers),
+        honesty(biped, tr, m),
+        tuple(notes),
     )
