@@ -25,6 +25,10 @@ def files(tmp_path_factory):
     d = tmp_path_factory.mktemp("sigint")
     simulate(Biped.from_urdf("compass"), steps=1).save(d / "walk.npz")
     (d / "plain.urdf").write_text(bundled_urdf("compass").read_text())  # no spec beside it: init guesses one
+    # the paper's 0.8 s step 100 times (the most a plan takes) and a page written: "plan" is still at
+    # work at 1.5 s on a fast machine (a CI run finished the default seven steps sooner)
+    step = "[[step]]\nxf = [0.2, -0.2, 0.8, -0.8]\nduration = 0.8\n"
+    (d / "long_plan.toml").write_text("start = [0, 0, 0, 0]\n" + step * 100)
     return d
 
 
@@ -37,7 +41,7 @@ COMMANDS = {
     "init": ["init", "{d}/plain.urdf", "--out", "{d}/plain_spec.toml", "--force"],
     "check": ["check", "talos"],
     "urdf": ["urdf", "rimless-wheel", "-o", "{d}/wheel.urdf", "--force"],
-    "plan": ["plan", "dgf", "compass"],
+    "plan": ["plan", "dgf", "compass", "--plan", "{d}/long_plan.toml", "--html", "{d}/plan.html"],
     "learn": ["learn", "ilc", "compass", "--iterations", "50"],
 }
 
