@@ -50,7 +50,6 @@ from pinbiped import Biped, PinbipedError, validate
 from pinbiped.atomic import write_atomically
 from pinbiped.impact import touchdown_impulse
 
-NO_LIMIT = 1e9  # an URDF effort limit at or above this means none
 FEAS_TOL = 1e-6  # scaled constraint violation accepted as feasible
 CHECKPOINT_VERSION = 1
 
@@ -161,7 +160,7 @@ class PoweredGait:
 class _Geometry:
     """What the optimiser and the tracker read off the model pinned at one contact: the swing
     contact's frame, the hip (the joint of the contact-to-contact chain farthest from the stance
-    contact in the zero pose), the leg length (that distance) and the frame groups for the guess."""
+    contact in the reference pose), the leg length (that distance) and the frame groups for the guess."""
 
     swing: int  # frame id of the other contact
     swing_name: str
@@ -181,14 +180,14 @@ def geometry(biped: Biped, c: int) -> _Geometry:
     swing_name = biped.spec.contacts[cm.others[0]]
     fid = m.getFrameId(swing_name, pin.BODY)
     d = m.createData()
-    pin.forwardKinematics(m, d, np.zeros(m.nq))
+    pin.forwardKinematics(m, d, reference_pose(biped, c))
     path = [j for j in m.supports[m.frames[fid].parentJoint] if j > 0]
     dist = [math.hypot(d.oMi[j].translation[0], d.oMi[j].translation[2]) for j in path]
     k = int(np.argmax(dist))
     hip = path[k]
     leg = float(dist[k])
     if leg <= 1e-6:
-        raise PinbipedError(f"{biped.name}: no hip above the stance contact in the zero pose (leg length {leg:.3g} m)")
+        raise PinbipedError(f"{biped.name}: no hip above the stance contact in the reference pose (leg length {leg:.3g} m)")
     group = {}
     for j in range(1, m.njoints):
         a = j
@@ -202,12 +201,12 @@ def geometry(biped: Biped, c: int) -> _Geometry:
 
 def _posture(biped: Biped, c: int, geo: _Geometry, hip, foot, bend: float, q_start=None) -> np.ndarray:
     """A posture pinned at c with the hip at ``hip`` and the swing contact at ``foot`` (x, z) [m]:
-    Gauss–Newton on every body frame's position toward the zero pose's shape stretched along each
+    Gauss–Newton on every body frame's position toward the reference pose's shape stretched along each
     leg's foot-to-hip line, the knees pushed forward by ``bend`` leg lengths, the upper body upright."""
     cm = biped.contacts[c]
     m = cm.model
     d = m.createData()
-    q0 = np.zeros(m.nq)
+    q0 = reference_pose(biped, c)
     pin.framesForwardKinematics(m, d, q0)
     H0 = d.oMi[geo.hip_joint].translation[[0, 2]].copy()
     F10 = d.oMf[geo.swing].translation[[0, 2]].copy()
@@ -234,18 +233,36 @@ def _posture(biped: Biped, c: int, geo: _Geometry, hip, foot, bend: float, q_sta
         frames.append(f)
         targets.append(t)
     targets = np.array(targets)
+    from scipy.optimize import least_squares
+
     lo, hi = _limits(biped, c)
-    q = np.zeros(m.nq) if q_start is None else np.array(q_start, float)
-    for _ in range(30):
+    q = q0.copy() if q_start is None else np.array(q_start, float)
+    reg = math.sqrt(1e-3)  # a little pull toward the start keeps a posture of a redundant chain near it
+
+    def kinematics(q):
         pin.computeJointJacobians(m, d, q)
         pin.updateFramePlacements(m, d)
+
+    def residual(x):
+        kinematics(x)
         r = np.concatenate([d.oMf[f].translation[[0, 2]] - t for f, t in zip(frames, targets)])
+        return np.concatenate([r, reg * (x - q)])
+
+    def jacobian(x):
+        kinematics(x)
         J = np.vstack([pin.getFrameJacobian(m, d, f, pin.LOCAL_WORLD_ALIGNED)[[0, 2]] for f in frames])
-        dq = -np.linalg.solve(J.T @ J + 1e-3 * np.eye(m.nq), J.T @ r)
-        q = np.clip(q + dq, lo, hi)
-        if np.abs(dq).max() < 1e-10:
-            break
-    return q
+        return np.vstack([J[:, : m.nq], reg * np.eye(m.nq)])
+
+    eps = 1e-9  # least_squares wants a start strictly inside the bounds
+    start = np.clip(q, lo + eps * (hi - lo), hi - eps * (hi - lo))
+    return least_squares(residual, start, jac=jacobian, bounds=(lo, hi), xtol=1e-10, max_nfev=200).x
+
+
+def reference_pose(biped: Biped, c: int) -> np.ndarray:
+    """The pinned joints' reference angles [rad]: the zero pose (the robot as drawn), each joint whose
+    stops exclude 0 at its nearest stop (Cassie's knee stops at -0.65 rad)."""
+    lo, hi = _limits(biped, c)
+    return np.clip(np.zeros(biped.contacts[c].model.nq), lo, hi)
 
 
 def _origin_velocity_derivatives(m: pin.Model, d: pin.Data, f: int, J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -274,16 +291,12 @@ def _limits(biped: Biped, c: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def effort_limits(biped: Biped, c: int) -> np.ndarray:
-    """|τ| bound per pinned joint [N m] from the URDF's ``limit effort`` (inf where none, >= 1e9, or
+    """|τ| bound per pinned joint [N m]: ``Biped.efforts`` (inf where none, or
     for the ankle at the contact)."""
     m = biped.contacts[c].model
-    effort = {}
-    for j in biped.load_urdf().robot.joints:
-        if j.limit is not None and j.limit.effort is not None and 0 < float(j.limit.effort) < NO_LIMIT:
-            effort[j.name] = float(j.limit.effort)
     out = np.full(m.nq, np.inf)
     for j in range(2, m.njoints):
-        out[m.idx_qs[j]] = effort.get(m.names[j], np.inf)
+        out[m.idx_qs[j]] = biped.efforts.get(m.names[j], np.inf)
     return out
 
 
@@ -921,7 +934,7 @@ def _interior_point(prob: _Problem, z0, lo, hi, max_iter: int, tol: float, callb
 # ---------------------------------------------------------------------------------------------- search
 def leg_length(biped: Biped, contact: int = 0) -> float:
     """Distance [m] from the stance contact to the hip (the farthest joint of the chain between the
-    two contacts) in the zero pose."""
+    two contacts) in the reference pose (``reference_pose``)."""
     return geometry(biped, contact).leg
 
 

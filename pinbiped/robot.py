@@ -437,6 +437,9 @@ def symmetrize(M) -> np.ndarray:
     return M
 
 
+NO_EFFORT_LIMIT = 1e9  # [N m] an URDF effort limit at or above this means none
+
+
 @dataclass(frozen=True)
 class Biped:
     """A planar biped (or rimless wheel) ready to simulate; build it with ``Biped.from_urdf``.
@@ -447,7 +450,9 @@ class Biped:
     class. mass: total mass [kg]. notes: what tolerant reading changed (``urdf_read``).
     urdf_sha256: hash of the URDF file's text (saved walks carry it). joint_limits: URDF position
     limits (lower, upper) [rad] of the movable joints that have finite ones. spec_path: absolute path
-    of the spec file loaded ('' when a ``RobotSpec`` was given; saved walks carry it).
+    of the spec file loaded ('' when a ``RobotSpec`` was given; saved walks carry it). efforts: the
+    joints' effort limits at the joint [N m], of those that have one (``Reading.efforts``; a bound of
+    1e9 or more means none).
     """
 
     name: str
@@ -465,6 +470,7 @@ class Biped:
     joint_limits: dict[str, tuple[float, float]] = field(default_factory=dict)
     locks: JointLocks | None = field(repr=False, default=None)
     spec_path: str = ""
+    efforts: dict[str, float] = field(default_factory=dict)
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -502,7 +508,8 @@ class Biped:
         _check_inertials(reading.urdf)
         gravity = spec.gravity if gravity is None else gravity  # 0.0 is zero gravity, not "the spec's"
         b = cls._build(reading.urdf, spec, str(urdf_path), spec.slope if slope is None else slope, gravity)
-        return replace(b, notes=reading.notes, urdf_sha256=reading.text_sha256, spec_path=loaded)
+        efforts = {n: float(e) for n, e in reading.efforts.items() if e is not None and 0 < e < NO_EFFORT_LIMIT}
+        return replace(b, notes=reading.notes, urdf_sha256=reading.text_sha256, spec_path=loaded, efforts=efforts)
 
     def load_urdf(self):
         """The robot's URDF as used here (planar reduction applied), parsed by yourdfpy."""
@@ -530,6 +537,19 @@ class Biped:
         for index, cname in enumerate(spec.contacts):
             contacts.append(cls._contact_model(urdf, spec, urdf_path, cname, index, link_names, pitch_links, gvec))
         contacts = _dynamics_classes(contacts)
+        nq = contacts[0].model.nq
+        if spec.view_names and len(spec.view_names) > nq:
+            raise PinbipedError(
+                f"{urdf_path}: the spec's [view] names {len(spec.view_names)} angles but the model has {nq} joints "
+                "after [reduction] (a joint locked since [view] was written?): one angle per joint; delete [view] "
+                "and [initial] x0, or write the spec anew (pinbiped init --force)"
+            )
+        n_view = len(spec.view_names) or nq
+        if spec.x0 is not None and len(spec.x0) != 2 * n_view:
+            raise PinbipedError(
+                f"{urdf_path}: the spec's [initial] x0 has {len(spec.x0)} numbers; the robot's state has {2 * n_view} "
+                f"(its {n_view} angles, then their rates): fix x0 or delete it (the start is then the zero state)"
+            )
         pools = []
         for cm in contacts:
             if cm.dyn_class == len(pools):

@@ -127,6 +127,7 @@ class _TextFacts:
     has_transmissions: bool = False
     efforts: dict[str, float | None] = field(default_factory=dict)
     passive: dict[str, dict[str, float]] = field(default_factory=dict)
+    reductions: dict[str, float] = field(default_factory=dict)  # joint -> a single-joint transmission's gear ratio > 1
 
 
 def _parse_xml(raw: bytes, where: str, notes: list[str]):
@@ -284,6 +285,15 @@ def _clean_transmissions(root, facts: _TextFacts) -> None:
         facts.has_transmissions = True
         if not tr.get("name"):
             tr.set("name", f"transmission_{k}")
+        reduction = None  # <mechanicalReduction> of the transmission or of its actuator
+        for red in tr.iter("mechanicalReduction"):
+            try:
+                reduction = float((red.text or "").strip())
+            except ValueError:
+                reduction = None
+        names = [j.get("name") or (j.text or "").strip() for j in tr if isinstance(j.tag, str) and j.tag == "joint"]
+        if len(names) == 1 and names[0] and reduction is not None and math.isfinite(reduction) and reduction > 1.0:
+            facts.reductions[names[0]] = reduction
         for j in list(tr):
             if not isinstance(j.tag, str):
                 continue
@@ -871,6 +881,15 @@ def _joint_facts(robot, facts: _TextFacts, notes: list[str]) -> tuple[dict, dict
         mimic[j.name] = (j.mimic.joint, mult, float(j.mimic.offset or 0.0))
     passive = {n: dict(v) for n, v in facts.passive.items() if n in names}
     efforts = {n: v for n, v in facts.efforts.items() if n in names}
+    geared = {n: r for n, r in facts.reductions.items() if n in names and efforts.get(n) and math.isfinite(efforts[n])}
+    for n, r in geared.items():
+        efforts[n] = efforts[n] * r
+    if geared:
+        n, r = next(iter(geared.items()))
+        notes.append(
+            f"effort limits of {len(geared)} joint(s) read as the motor's torque times the transmission's "
+            f"<mechanicalReduction> (e.g. '{n}': {efforts[n] / r:g} x {r:g} = {efforts[n]:g} N m at the joint)"
+        )
     return mimic, passive, efforts
 
 
@@ -891,7 +910,9 @@ class Reading:
     mimic: joint -> (master joint, multiplier, offset) of ``<mimic>`` joints (kept as joints).
     passive: joint -> {"stiffness" [N m/rad], "rest" [rad], "damping" [N m s/rad], "friction" [N m]}
     of the joints with springs, dampers or friction in the file (not modelled by pinbiped).
-    efforts: joint -> the effort its ``<limit>`` declares in the file (None: none; inf kept).
+    efforts: joint -> its effort limit at the joint [N m]: what its ``<limit>`` declares in the file
+    (None: none; inf kept), times the ``<mechanicalReduction>`` of a transmission driving that joint
+    alone (a file such as Cassie's gives the motor's torque and the gear ratio).
     has_transmissions: the file has ``<transmission>`` elements (then they say what is actuated).
     """
 

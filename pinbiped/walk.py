@@ -145,16 +145,6 @@ def swing_clearance(biped, traj) -> float:
     return min(lows) if lows else math.nan
 
 
-def effort_limits(biped) -> dict[str, float]:
-    """URDF effort limit [N m] of each joint that gives one (a bound of 1e9 or more means none)."""
-    out = {}
-    for j in biped.load_urdf().robot.joints:
-        e = None if j.limit is None else j.limit.effort
-        if e is not None and 0 < e < 1e9:
-            out[j.name] = float(e)
-    return out
-
-
 def honesty(biped, traj, m: dict) -> dict:
     """What the walk itself shows: friction ratio, ZMP range against the sole, the lowest swing-foot
     height, peak joint torques against their effort limits. ``m``: the walk's ``metrics.summary``."""
@@ -177,7 +167,7 @@ def honesty(biped, traj, m: dict) -> dict:
         "foot_length_needed": m["foot_length_needed"] if ankle else None,
         "min_swing_height": swing_clearance(biped, traj),
         "peak_torque": peak,
-        "effort_limit": {k: v for k, v in effort_limits(biped).items() if k in peak},
+        "effort_limit": {k: v for k, v in biped.efforts.items() if k in peak},
         "contact_violations": m["contact_violations"],
     }
 
@@ -290,12 +280,16 @@ def _walk_powered(run: _Run, spec_path: Path, slope: float, speed, powered, sear
         kind, ctrl, x0, contact, cycle = powered(biped, slope=slope, speed=speed, progress=search_progress, checkpoint=checkpoint)
     except PinbipedError as exc:  # the search found none: no gait, said in one line
         raise NoGait(f"{Path(run.urdf).name}: no gait: no passive one ({why}), and the powered search: {exc}") from None
-    try:
-        opt = SimOptions(rtol=1e-10, atol=1e-10, record=False)
-        lam = find_fixed_point(biped, ctrl, x0, contact=contact, cycle=cycle, tol=1e-8, eps=3e-4, options=opt).multipliers
-    except PinbipedError as exc:  # no convergence, or a perturbed robot falls: the walk still stands
-        run.notes.append(f"the closed-loop gait's multipliers could not be computed ({exc})")
-        lam = np.array([])
+    opt = SimOptions(rtol=1e-10, atol=1e-10, record=False)
+    lam = np.array([])
+    for eps in (3e-4, 1e-6):  # a gait whose swing foot leaves the ground grazing it: smaller perturbations
+        try:
+            lam = find_fixed_point(biped, ctrl, x0, contact=contact, cycle=cycle, tol=1e-8, eps=eps, options=opt).multipliers
+            break
+        except PinbipedError as exc:  # no convergence, or a perturbed robot falls: the walk still stands
+            failure = exc
+    else:
+        run.notes.append(f"the closed-loop gait's multipliers could not be computed ({failure})")
     run.notes.append(f"no passive gait ({why}): powered gait found by {kind}")
     return run.walk(kind, slope, ctrl, x0, contact, lam, biped=biped)
 
@@ -324,12 +318,80 @@ def lock_passive_joints(urdf: str, spec: dict) -> tuple[dict, list[str]]:
     if not locked:
         return spec, []
     lock = {**reduction, **{n: _neutral(joints[n]) for n in locked}}
+    lock = {**lock, **standing_locks(urdf, spec, lock, locked)}
     fresh = guess_spec(urdf, lock=lock)
     out = {**spec, "reduction": fresh.get("reduction", lock), "initial": {k: v for k, v in spec["initial"].items() if k != "x0"}}
     out.pop("view", None)
     if "view" in fresh:
         out["view"] = fresh["view"]
     return out, locked
+
+
+def standing_locks(urdf: str, spec: dict, lock: dict[str, float], passive: list[str], reach: float = 0.2) -> dict[str, float]:
+    """Angles [rad] for the ``passive`` joints to be locked at, where their neutral angles (``lock``)
+    leave a foot more than ``reach`` leg lengths ahead of or behind its hip with every other joint at
+    its neutral, in-limit angle: those of each such leg's passive joints that put the foot under the
+    hip, nearest their neutral ones, within their limits (Cassie's tarsus, which a closed linkage the
+    URDF cannot state holds near 1.4 rad, at 0 sweeps the foot half a metre back). {} when no foot
+    is that far out."""
+    import pinocchio as pin
+    from scipy.optimize import least_squares
+
+    from .init_spec import _neutral
+    from .urdf_read import build_model, read_urdf, urdf_xml
+
+    reading = read_urdf(urdf)
+    robot = reading.urdf.robot
+    model = build_model(urdf_xml(reading.urdf), urdf)
+    data = model.createData()
+    joints = {j.name: j for j in robot.joints if j.type != "fixed"}
+    base = {n: lock.get(n, _neutral(j)) for n, j in joints.items()}
+    parent = {j.child: j for j in robot.joints}
+
+    def q_of(values: dict[str, float]) -> np.ndarray:
+        q = pin.neutral(model)
+        for n, v in values.items():
+            if not model.existJointName(n):
+                continue
+            jm = model.joints[model.getJointId(n)]
+            if jm.nq == 2:
+                q[jm.idx_q : jm.idx_q + 2] = (math.cos(v), math.sin(v))
+            elif jm.nq == 1:
+                q[jm.idx_q] = v
+        return q
+
+    out: dict[str, float] = {}
+    for foot in spec.get("contacts", []):
+        path, link = [], foot
+        while link in parent:
+            path.append(parent[link])
+            link = parent[link].parent
+        movable = [j for j in path if j.type != "fixed"]
+        free = [j.name for j in movable if j.name in passive]
+        if not movable or not free or not model.existFrame(foot):
+            continue
+        hip = model.getJointId(movable[-1].name)
+        fid = model.getFrameId(foot)
+
+        def offset(x, free=free, hip=hip, fid=fid):
+            pin.framesForwardKinematics(model, data, q_of({**base, **out, **dict(zip(free, x))}))
+            d = data.oMf[fid].translation - data.oMi[hip].translation
+            return d[0], math.hypot(d[0], d[2])
+
+        x0 = np.array([base[n] for n in free])
+        dx, leg = offset(x0)
+        if leg <= 1e-9 or abs(dx) <= reach * leg:
+            continue
+        lims = [joints[n].limit for n in free]
+        lo = [-math.pi if lm is None or lm.lower is None else max(float(lm.lower), -math.pi) for lm in lims]
+        hi = [math.pi if lm is None or lm.upper is None else min(float(lm.upper), math.pi) for lm in lims]
+
+        def residual(x, x0=x0, leg=leg, offset=offset):
+            return [offset(x)[0] / leg, *(0.05 * (x - x0))]
+
+        sol = least_squares(residual, np.clip(x0, lo, hi), bounds=(lo, hi))
+        out.update({n: round(float(v), 6) for n, v in zip(free, sol.x)})
+    return out
 
 
 def _walked(kind: str, biped, tr, ctrl, slope: float, multipliers, notes: list[str]) -> Walked:

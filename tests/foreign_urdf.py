@@ -442,3 +442,54 @@ def flamingo() -> str:
             )
         s += _transmission(f"{side}_hip") + _transmission(f"{side}_knee")
     return s + "</robot>\n"
+
+
+def cassie() -> str:
+    """A 3D biped written as the UMich Cassie model is: ``continuous`` joints with limits, the knee's
+    stops both below 0 (-2.86 .. -0.65 rad: the zero pose, legs hanging straight, lies outside them),
+    a shin spring and a tarsus joint with no transmission (the closed linkage that holds the tarsus
+    is not in the file) that leave the foot half a metre behind the hip at their zero angles, hip
+    abduction and yaw to lock, transmissions whose ``<limit effort>`` is the motor's torque and whose
+    ``<mechanicalReduction>`` gives the joint's (12.2 N m x 16), and no collision shape at all (the
+    file's meshes are not beside it): the toe is known by its mass and inertia alone."""
+
+    def link(name, mass, com, inertia):
+        ixx, iyy, izz = inertia
+        return (
+            f'  <link name="{name}"><inertial><origin xyz="{com}"/><mass value="{mass!r}"/>'
+            f'<inertia ixx="{ixx!r}" ixy="0" ixz="0" iyy="{iyy!r}" iyz="0" izz="{izz!r}"/></inertial>'
+            f'<visual><geometry><mesh filename="package://cassie_description/meshes/{name}.stl"/></geometry></visual></link>\n'
+        )
+
+    def joint(name, parent, child, xyz, axis, lower, upper, effort):
+        return (
+            f'  <joint name="{name}" type="continuous"><parent link="{parent}"/><child link="{child}"/><origin xyz="{xyz}"/>'
+            f'<axis xyz="{axis}"/><limit effort="{effort!r}" lower="{lower!r}" upper="{upper!r}" velocity="12"/></joint>\n'
+        )
+
+    def transmission(name, reduction):
+        return (
+            f'  <transmission name="{name}_trans" type="transmission_interface/SimpleTransmission"><joint name="{name}"/>'
+            f'<actuator name="{name}_motor"/><motorInertia>0.0003</motorInertia><mechanicalReduction>{reduction}</mechanicalReduction>'
+            "</transmission>\n"
+        )
+
+    s = '<?xml version="1.0"?>\n<robot name="cassie_like">\n' + link("pelvis", 10.3, "0.05 0 0.05", (0.09, 0.09, 0.08))
+    for side, y in (("left", 0.135), ("right", -0.135)):
+        s += link(f"{side}_pelvis_abduction", 1.5, "0 0 -0.05", (0.002, 0.002, 0.002))
+        s += joint(f"hip_abduction_{side}", "pelvis", f"{side}_pelvis_abduction", f"0.02 {y!r} -0.05", "1 0 0", -0.26, 0.39, 4.5)
+        s += link(f"{side}_pelvis_rotation", 1.0, "0 0 -0.03", (0.002, 0.002, 0.002))
+        s += joint(f"hip_rotation_{side}", f"{side}_pelvis_abduction", f"{side}_pelvis_rotation", "0 0 -0.07", "0 0 1", -0.39, 0.39, 4.5)
+        s += link(f"{side}_thigh", 5.5, "0 0 -0.06", (0.02, 0.03, 0.01))
+        s += joint(f"hip_flexion_{side}", f"{side}_pelvis_rotation", f"{side}_thigh", "0 0 -0.03", "0 1 0", -0.87, 1.40, 12.2)
+        s += link(f"{side}_knee", 0.8, "0 0 -0.03", (0.001, 0.001, 0.001))
+        s += joint(f"knee_joint_{side}", f"{side}_thigh", f"{side}_knee", "0 0 -0.12", "0 1 0", -2.86, -0.65, 12.2)
+        s += link(f"{side}_shin", 0.58, "0 0 -0.2", (0.004, 0.004, 0.0005))
+        s += joint(f"knee_to_shin_{side}", f"{side}_knee", f"{side}_shin", "0 0 -0.06", "0 1 0", -100.0, 100.0, 0.0)
+        s += link(f"{side}_tarsus", 0.78, "0 0 -0.2", (0.007, 0.007, 0.0005))
+        s += joint(f"ankle_joint_{side}", f"{side}_shin", f"{side}_tarsus", "0 0 -0.43", "0 1 0", -100.0, 100.0, 0.0)
+        s += link(f"{side}_toe", 0.15, "0.01 0 -0.01", (0.0003, 0.00045, 0.00017))
+        s += joint(f"toe_joint_{side}", f"{side}_tarsus", f"{side}_toe", "0 0 -0.41", "0 1 0", -2.44, -0.52, 0.9)
+        gears = (("hip_abduction", 25), ("hip_rotation", 25), ("hip_flexion", 16), ("knee_joint", 16), ("toe_joint", 50))
+        s += "".join(transmission(f"{j}_{side}", r) for j, r in gears)
+    return s + "</robot>\n"

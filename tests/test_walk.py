@@ -5,15 +5,17 @@ and rimless wheel, a humanoid with fingers, IMUs and box feet drawn facing +x, -
 
 import json
 import math
+import tomllib
 
 import numpy as np
+import pinocchio as pin
 import pytest
-from foreign_urdf import compass, drake_kneed_compass, drake_rimless_wheel, flamingo, humanoid, rabbit
+from foreign_urdf import cassie, compass, drake_kneed_compass, drake_rimless_wheel, flamingo, humanoid, rabbit
 
 from pinbiped import Biped
 from pinbiped.cli import main
 from pinbiped.poincare import find_fixed_point
-from pinbiped.urdf_read import read_urdf
+from pinbiped.urdf_read import read_urdf, urdf_xml
 
 DRAKE_PERIOD = 0.734460621336  # [s] Drake's CompassGait limit cycle at slope 0.0525 (m = 5, mH = 10, l = 1, a = b = 0.5)
 
@@ -135,15 +137,18 @@ def test_init_keeps_the_legs_pitch_joints_and_locks_the_rest(tmp_path):
 
 @pytest.mark.skipif(__import__("shutil").which("chromium") is None, reason="no chromium binary on this machine (CI installs Debian's)")
 @pytest.mark.parametrize(
-    "make", [lambda: compass(base="planar", axis_sign=1), drake_kneed_compass, None], ids=["compass", "kneed_compass", "rabbit"]
+    "make",
+    [lambda: compass(base="planar", axis_sign=1), drake_kneed_compass, "rabbit_walk", "cassie_walk"],
+    ids=["compass", "kneed_compass", "rabbit", "cassie"],
 )
 def test_walk_html_draws_the_robot_upright_and_walking_forward_in_chromium(tmp_path, capsys, make, request):
     """The page ``walk`` writes, in a real headless Chromium: the robot is drawn (its legs' colours),
-    standing (taller than wide on the screen), and moving (passive, kneed, and RABBIT's powered walk)."""
+    standing (taller than wide on the screen), and moving (passive, kneed, and the powered walks of
+    RABBIT and of Cassie, drawn as sticks where its meshes are missing)."""
     from test_viz import _screenshot
 
-    if make is None:
-        page = request.getfixturevalue("rabbit_walk")[0] / "out" / "walk.html"
+    if isinstance(make, str):  # a powered walk made once for the module
+        page = request.getfixturevalue(make)[0] / "out" / "walk.html"
     else:
         urdf = tmp_path / "robot.urdf"
         urdf.write_text(make())
@@ -177,17 +182,19 @@ def test_walk_on_level_ground_drives_the_passive_gait_by_virtual_gravity(tmp_pat
     assert doc["foot_length_needed"] == pytest.approx(z1 - z0)
 
 
-def _powered_walk(tmp_path, capsys, text: str) -> dict:
+def _powered_walk(tmp_path, capsys, text: str, multipliers: bool = True) -> dict:
     urdf = tmp_path / "robot.urdf"
     urdf.write_text(text)
     code, doc = _json(capsys, ["walk", urdf, "--out", tmp_path / "out", "--steps", "12", "--json"])
     assert code == 0
-    return _check_powered(tmp_path, capsys, doc)
+    return _check_powered(tmp_path, capsys, doc, multipliers)
 
 
-def _check_powered(tmp_path, capsys, doc: dict) -> dict:
+def _check_powered(tmp_path, capsys, doc: dict, multipliers: bool = True) -> dict:
     assert doc["kind"] == "optimised" and doc["status"] == "ok" and doc["steps"] == 12
-    assert doc["step_length"] >= 0.05 and doc["max_abs_multiplier"] < 1
+    assert doc["step_length"] >= 0.05
+    if multipliers:
+        assert doc["max_abs_multiplier"] < 1
     code, m = _json(capsys, ["metrics", tmp_path / "out" / "walk.npz", "--json"])
     assert code == 0 and m["summary"]["step_length"] == pytest.approx(doc["step_length"], rel=1e-12)
     # the walk's own honesty numbers: no slip, the stance foot pressed, the swing foot above the ground
@@ -197,19 +204,23 @@ def _check_powered(tmp_path, capsys, doc: dict) -> dict:
     return doc
 
 
-@pytest.fixture(scope="module")
-def rabbit_walk(tmp_path_factory):
-    """RABBIT's file style walked once: (folder, walk's JSON)."""
+def _walk_once(folder, text: str) -> tuple:
+    """``text`` written to FOLDER/robot.urdf and walked 12 steps: (folder, walk's JSON)."""
     import contextlib
     import io
 
-    folder = tmp_path_factory.mktemp("rabbit")
-    (folder / "robot.urdf").write_text(rabbit())
+    (folder / "robot.urdf").write_text(text)
     out = io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
         code = main(["walk", str(folder / "robot.urdf"), "--out", str(folder / "out"), "--steps", "12", "--json"])
     assert code == 0
     return folder, json.loads(out.getvalue())
+
+
+@pytest.fixture(scope="module")
+def rabbit_walk(tmp_path_factory):
+    """RABBIT's file style walked once: (folder, walk's JSON)."""
+    return _walk_once(tmp_path_factory.mktemp("rabbit"), rabbit())
 
 
 def test_walk_finds_a_powered_gait_for_a_rabbit_like_walker(rabbit_walk, capsys):
@@ -227,6 +238,45 @@ def test_walk_finds_a_powered_gait_for_a_humanoid_with_flat_feet(tmp_path, capsy
     heel, toe = doc["sole"]
     assert (heel, toe) == pytest.approx((-0.11, 0.11))
     assert heel <= doc["zmp_range"][0] <= doc["zmp_range"][1] <= toe
+
+
+@pytest.fixture(scope="module")
+def cassie_walk(tmp_path_factory):
+    """Cassie's file style walked once: (folder, walk's JSON)."""
+    return _walk_once(tmp_path_factory.mktemp("cassie"), cassie())
+
+
+def test_walk_finds_a_powered_gait_for_a_cassie_like_biped(cassie_walk, capsys):
+    """Cassie's file style: the knee's stops exclude the zero pose, the shin spring and the tarsus
+    (no transmission) are locked where the foot stands under the hip (at 0 it would trail 0.5 m
+    behind), efforts are the motor's torque times the gear ratio, the toe is known by its inertia
+    only. Twelve steps of the tracked gait, its torques within the joint-side limits. (The
+    closed-loop multipliers are not asserted: Newton on the tracked return map does not converge
+    for this gait, whose swing toe leaves the ground grazing it; the walk says so in its notes.)"""
+    r = read_urdf(cassie(), is_text=True)
+    assert r.efforts["knee_joint_left"] == pytest.approx(12.2 * 16) and r.efforts["toe_joint_left"] == pytest.approx(0.9 * 50)
+    assert any("mechanicalReduction" in n for n in r.notes)
+    tmp_path, doc = cassie_walk
+    _check_powered(tmp_path, capsys, doc, multipliers=False)
+    assert doc["effort_limit"]["knee_joint_left"] == pytest.approx(195.2)
+    spec = tomllib.loads((tmp_path / "out" / "walk.toml").read_text())
+    b = Biped.from_urdf(tmp_path / "robot.urdf", spec=tmp_path / "out" / "walk.toml")
+    assert b.nq == 7  # the contact, toe, knee and hip pitch of each leg: the shin spring and the tarsus locked
+    assert abs(spec["reduction"]["ankle_joint_left"]) > 0.1  # not left at 0, where the foot trails the hip
+    model = pin.buildModelFromXML(urdf_xml(r.urdf))  # the whole robot upright, every other joint at its neutral angle
+    data = model.createData()
+
+    def trail(locks: dict) -> float:  # [m] the left foot's distance from below its hip, along the walk
+        q = pin.neutral(model)
+        for name, angle in {"knee_joint_left": -0.65, "toe_joint_left": -0.52, **locks}.items():
+            q[model.joints[model.getJointId(name)].idx_q] = angle  # read as revolute: the limits kept
+        pin.framesForwardKinematics(model, data, q)
+        hip = data.oMi[model.getJointId("hip_flexion_left")].translation
+        return float(hip[0] - data.oMf[model.getFrameId("left_toe_contact")].translation[0])
+
+    assert abs(trail({"knee_to_shin_left": 0.0, "ankle_joint_left": 0.0})) > 0.4  # locked at 0: half a metre off
+    locked = {n: spec["reduction"][n] for n in ("knee_to_shin_left", "ankle_joint_left")}
+    assert abs(trail(locked)) < 0.01
 
 
 def test_walk_refuses_bad_requests_before_any_work(tmp_path, cli_error):
