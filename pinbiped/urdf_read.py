@@ -881,16 +881,35 @@ def _joint_facts(robot, facts: _TextFacts, notes: list[str]) -> tuple[dict, dict
         mimic[j.name] = (j.mimic.joint, mult, float(j.mimic.offset or 0.0))
     passive = {n: dict(v) for n, v in facts.passive.items() if n in names}
     efforts = {n: v for n, v in facts.efforts.items() if n in names}
-    geared = {n: r for n, r in facts.reductions.items() if n in names and efforts.get(n) and math.isfinite(efforts[n])}
-    for n, r in geared.items():
-        efforts[n] = efforts[n] * r
-    if geared:
-        n, r = next(iter(geared.items()))
-        notes.append(
-            f"effort limits of {len(geared)} joint(s) read as the motor's torque times the transmission's "
-            f"<mechanicalReduction> (e.g. '{n}': {efforts[n] / r:g} x {r:g} = {efforts[n]:g} N m at the joint)"
-        )
     return mimic, passive, efforts
+
+
+def _geared_efforts(robot, facts: _TextFacts, efforts: dict, poses: dict, notes: list[str]) -> dict:
+    """``efforts`` with a geared joint's limit at the joint. The URDF's convention is the joint's own
+    torque, but some files (Cassie's) give the motor's beside a transmission's
+    ``<mechanicalReduction>``: a geared joint's limit is read as the motor's, times the gear ratio,
+    when it could not hold the robot's weight on a lever of 5 % of its size and the geared one holds
+    it on a lever no longer than the robot (Cassie's knee: 12.2 N m x 16 for 32 kg and 1.1 m; NAO's
+    arms, 1.3 N m x 150 for 5.3 kg, stay as written)."""
+    mass = sum(float(lk.inertial.mass or 0.0) for lk in robot.links if lk.inertial is not None)
+    pts = np.array([p[:3, 3] for p in poses.values()])
+    size = float(np.ptp(pts, axis=0).max()) if len(pts) > 1 else 0.0
+    hold = mass * 9.81 * 0.05 * size  # [N m]
+    geared = {
+        n: r
+        for n, r in facts.reductions.items()
+        if efforts.get(n) is not None and math.isfinite(efforts[n]) and 0 < efforts[n] < hold and efforts[n] * r <= 20 * hold
+    }
+    if not geared:
+        return efforts
+    out = {**efforts, **{n: efforts[n] * r for n, r in geared.items()}}
+    n, r = next(iter(geared.items()))
+    notes.append(
+        f"effort limits of {len(geared)} geared joint(s) too small to hold the robot ({hold:.3g} N m: its weight on a lever "
+        f"of 5 % of its size) read as the motor's torque times the transmission's <mechanicalReduction> "
+        f"(e.g. '{n}': {efforts[n]:g} x {r:g} = {out[n]:g} N m at the joint)"
+    )
+    return out
 
 
 # ---------------------------------------------------------------------- entry points
@@ -911,8 +930,8 @@ class Reading:
     passive: joint -> {"stiffness" [N m/rad], "rest" [rad], "damping" [N m s/rad], "friction" [N m]}
     of the joints with springs, dampers or friction in the file (not modelled by pinbiped).
     efforts: joint -> its effort limit at the joint [N m]: what its ``<limit>`` declares in the file
-    (None: none; inf kept), times the ``<mechanicalReduction>`` of a transmission driving that joint
-    alone (a file such as Cassie's gives the motor's torque and the gear ratio).
+    (None: none; inf kept); for a geared joint whose limit could not hold the robot, times the
+    ``<mechanicalReduction>`` of its transmission (``_geared_efforts``: Cassie's file gives the motor's).
     has_transmissions: the file has ``<transmission>`` elements (then they say what is actuated).
     """
 
@@ -992,6 +1011,7 @@ def read_urdf(source: str, is_text: bool = False) -> Reading:
     root, root_pose, removed = _strip_base(robot, root, notes, lambda j: _actuated(facts, j.name))
     mimic, passive, efforts = _joint_facts(robot, facts, notes)
     poses = zero_pose(robot, root, root_pose)
+    efforts = _geared_efforts(robot, facts, efforts, poses, notes)
     spheres = _sphere_points(robot)
     T = _turn(robot, root, poses, spheres, notes)
     from .feet import find_feet
