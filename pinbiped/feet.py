@@ -2,7 +2,8 @@
 
 Each leg is the part of the tree below one movable joint at the top (a hip; the links welded to
 the root are a leg of their own, as a compass's left leg welded to its hip). Every collision shape
-(boxes, spheres, cylinders; visuals where a link has no collision) gives points in the zero pose;
+(boxes, spheres, cylinders, a mesh's hull when its file is found; visuals where a link's
+collision shapes give none) gives points in the zero pose;
 the two legs whose lowest points lie lowest carry the feet. A foot whose lowest points spread
 along the walking direction (heel and toe spheres, a box sole) is one sole: its contact at the
 middle, its ZMP range from heel to toe; otherwise it is a point foot. Sensors and the pelvis are
@@ -18,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 _LOW = 2e-3  # [m] points this close to a foot's lowest point touch the ground with it
+_FLAT = 5e-4  # [m] a mesh's bottom is flat when its hull points this close to it spread as a sole
 _SOLE = 0.01  # [m] a foot whose touching points spread this far along x is a sole
 
 
@@ -45,9 +47,12 @@ def _origin(x) -> np.ndarray:
     return np.eye(4) if x is None else np.asarray(x, dtype=float)
 
 
-def shape_points(geom, pose: np.ndarray) -> list[np.ndarray]:
+def shape_points(geom, pose: np.ndarray, urdf_path: str | None = None) -> list[np.ndarray]:
     """Points of one URDF geometry (its corners, or its extreme points along the axes) in the world
-    frame, ``pose`` being the geometry's world pose; [] for a mesh (its extent is not read here)."""
+    frame, ``pose`` being the geometry's world pose; a mesh's hull vertices when its file is found
+    from ``urdf_path`` and readable, else [] (a file copied without its meshes)."""
+    from .meshes import mesh_points
+
     R, p = pose[:3, :3], pose[:3, 3]
     local = []
     if geom.box is not None and geom.box.size is not None:
@@ -60,17 +65,35 @@ def shape_points(geom, pose: np.ndarray) -> list[np.ndarray]:
         r, half = float(geom.cylinder.radius), float(geom.cylinder.length or 0.0) / 2
         angles = np.linspace(0, 2 * np.pi, 16, endpoint=False)
         local = [np.array([r * np.cos(a), r * np.sin(a), s * half]) for a in angles for s in (-1, 1)]
+    elif geom.mesh is not None and geom.mesh.filename:
+        hull = mesh_points(geom.mesh.filename, urdf_path, geom.mesh.scale)
+        local = [] if hull is None else list(hull)
     return [R @ c + p for c in local]
 
 
-def link_points(link, pose: np.ndarray) -> list[np.ndarray]:
-    """World points of a link's collision shapes (its visuals when it has no collision shape)."""
-    shapes = link.collisions or link.visuals
+def link_points(link, pose: np.ndarray, urdf_path: str | None = None) -> list[np.ndarray]:
+    """World points of a link's collision shapes (its visuals when none of its collision shapes
+    gives points: a collision mesh whose file is missing)."""
     out = []
-    for s in shapes:
-        if s.geometry is not None:
-            out += shape_points(s.geometry, pose @ _origin(s.origin))
+    for shapes in (link.collisions, link.visuals):
+        for s in shapes:
+            if s.geometry is not None:
+                out += shape_points(s.geometry, pose @ _origin(s.origin), urdf_path)
+        if out:
+            break
     return out
+
+
+def _drawn_by_meshes(link) -> bool:
+    """Whether the shapes that give a link's points (``link_points``) are all meshes."""
+    shapes = [s.geometry for s in (link.collisions or link.visuals) if s.geometry is not None]
+    return bool(shapes) and all(g.mesh is not None for g in shapes)
+
+
+def _spread(points, below: float) -> float:
+    """[m] the x range of the points lower than ``below``."""
+    xs = [p[0] for _, p in points if p[2] <= below]
+    return max(xs) - min(xs) if xs else 0.0
 
 
 def _inertial_point(link, pose: np.ndarray) -> list[np.ndarray]:
@@ -88,11 +111,11 @@ def _ancestry(robot, link: str) -> list[str]:
     return out
 
 
-def _points(robot, poses) -> list[tuple[str, np.ndarray]]:
+def _points(robot, poses, urdf_path: str | None = None) -> list[tuple[str, np.ndarray]]:
     """(link, world point) of every link's shapes; where a link and its parent's subtree have no
     shape (a file copied without its meshes), its frame origin and centre of mass stand in (a
     sensor frame below a foot that has shapes gives nothing)."""
-    shapes = {link.name: link_points(link, poses[link.name]) for link in robot.links}
+    shapes = {link.name: link_points(link, poses[link.name], urdf_path) for link in robot.links}
     parent = {j.child: j.parent for j in robot.joints}
     children: dict[str, list[str]] = {}
     for j in robot.joints:
@@ -125,9 +148,10 @@ def _leaf_end(poses, link: str, parent: str, com: np.ndarray) -> np.ndarray:
     return o + d / r * max(length, r)
 
 
-def find_feet(robot, root: str, poses: dict[str, np.ndarray], T: np.ndarray) -> list[Foot]:
+def find_feet(robot, root: str, poses: dict[str, np.ndarray], T: np.ndarray, urdf_path: str | None = None) -> list[Foot]:
     """The two feet of a legged robot (empty when it has no movable joint: a wheel). ``T`` turns the
-    file's world into pinbiped's (z up, x forward). The first foot holds the lowest point; the other
+    file's world into pinbiped's (z up, x forward); ``urdf_path``: where mesh files are looked up
+    from (None: meshes give no points). The first foot holds the lowest point; the other
     is its mirror image's link (``sides``), else the lowest point on another leg: a point whose
     branching from the first (their lowest common link) lies at least a quarter of the robot's
     height above both (a heel and a toe of one foot branch at the ankle)."""
@@ -135,7 +159,8 @@ def find_feet(robot, root: str, poses: dict[str, np.ndarray], T: np.ndarray) -> 
 
     if not any(j.type != "fixed" for j in robot.joints):
         return []
-    pts = sorted(((n, T @ p) for n, p in _points(robot, poses)), key=lambda t: t[1][2])
+    pts = sorted(((n, T @ p) for n, p in _points(robot, poses, urdf_path)), key=lambda t: t[1][2])
+    meshed = {lk.name for lk in robot.links if _drawn_by_meshes(lk)}
     height = pts[-1][1][2] - pts[0][1][2]
     first = pts[0][0]
     chain1 = _ancestry(robot, first)
@@ -169,6 +194,8 @@ def find_feet(robot, root: str, poses: dict[str, np.ndarray], T: np.ndarray) -> 
         z0 = min(p[2] for _, p in leg)
         touching = [(n, p) for n, p in leg if p[2] <= z0 + _LOW]
         link = _body(robot, min(touching, key=lambda t: t[1][2])[0])
+        if all(n in meshed for n, _ in touching):  # a mesh's hull: its bottom must be flat to be a sole
+            touching = [(n, p) for n, p in touching if p[2] <= z0 + _FLAT] if _spread(touching, z0 + _FLAT) < _SOLE else touching
         xs = np.array([p[0] for _, p in touching])
         mid = np.mean([p for _, p in touching], axis=0)
         heel, toe = float(xs.min()), float(xs.max())
@@ -177,8 +204,11 @@ def find_feet(robot, root: str, poses: dict[str, np.ndarray], T: np.ndarray) -> 
             mid[0] = 0.5 * (heel + toe)
         point = T.T @ np.array([mid[0], mid[1], z0])
         ends = (heel - mid[0], toe - mid[0]) if toe - heel >= _SOLE else (0.0, 0.0)
-        sole = _sole_frame(robot, poses, side, point)
+        span = (heel, toe, z0, T) if toe - heel >= _SOLE else None
+        sole = _sole_frame(robot, poses, side, point, span)
         if sole is not None:  # the robot's authors named its sole: that frame, where the geometry put it near
+            xs = float((T @ poses[sole][:3, 3])[0])
+            ends = (min(heel - xs, 0.0), max(toe - xs, 0.0)) if span else ends
             feet.append(Foot(_body(robot, sole), sole, poses[sole][:3, 3].copy(), *ends, top_joint))
         else:
             feet.append(Foot(link, _named_frame(robot, poses, side, point), point, *ends, top_joint))
@@ -211,14 +241,24 @@ def _body(robot, link: str) -> str:
     return link
 
 
-def _sole_frame(robot, poses, side: str, point: np.ndarray) -> str | None:
-    """A link of the leg below ``side`` named like a sole within 3 cm of ``point``, the nearest."""
+def _sole_frame(robot, poses, side: str, point: np.ndarray, span=None) -> str | None:
+    """A link of the leg below ``side`` named like a sole within 3 cm of ``point`` or, for a sole
+    (``span`` = (heel, toe, bottom, T): its x range and height in pinbiped's world, T the turn), on
+    its bottom between heel and toe (1 cm): iCub's ``l_sole`` lies under the ankle, not mid-foot."""
+
+    def on_sole(o) -> bool:
+        if span is None:
+            return False
+        heel, toe, z0, T = span
+        x, _, z = T @ o
+        return abs(z - z0) <= 0.01 and heel - 0.01 <= x <= toe + 0.01
+
     near = [
         (float(np.linalg.norm(poses[lk.name][:3, 3] - point)), lk.name)
         for lk in robot.links
         if "sole" in lk.name.lower() and not _sensor(lk.name) and side in _ancestry(robot, lk.name)
     ]
-    near = [t for t in near if t[0] <= 0.03]
+    near = [t for t in near if t[0] <= 0.03 or on_sole(poses[t[1]][:3, 3])]
     return min(near)[1] if near else None
 
 
@@ -232,14 +272,14 @@ def _named_frame(robot, poses, side: str, point: np.ndarray) -> str | None:
     return None
 
 
-def foot_reach(feet: list[Foot], robot, poses: dict[str, np.ndarray]) -> list[np.ndarray]:
+def foot_reach(feet: list[Foot], robot, poses: dict[str, np.ndarray], urdf_path: str | None = None) -> list[np.ndarray]:
     """For each foot, the centre of its foot link's geometry minus its ankle (the foot link's parent
     joint), in the file's world frame: a foot points from the ankle to its toe."""
     parent = {j.child: j for j in robot.joints}
     out = []
     for f in feet:
         link = next(lk for lk in robot.links if lk.name == f.link)
-        pts = link_points(link, poses[f.link])
+        pts = link_points(link, poses[f.link], urdf_path)
         if pts and f.link in parent:
             out.append(np.mean(pts, axis=0) - poses[f.link][:3, 3])
     return out

@@ -642,7 +642,7 @@ def _joint_vote(robot, poses, near: np.ndarray | None = None) -> np.ndarray | No
 _Y, _Z = np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 1.0])
 
 
-def _turn(robot, root, poses, spheres, notes) -> np.ndarray:
+def _turn(robot, root, poses, spheres, notes, urdf_path: str | None = None) -> np.ndarray:
     """The rotation T (new world = T old world) that puts the walking plane's normal on y, up on z
     and forward on x: the normal is the legs' lateral axis (``plane.lateral_axis``), else the common
     axis of the joints, else the normal of the plane holding the contacts and the mass; forward
@@ -688,8 +688,8 @@ def _turn(robot, root, poses, spheres, notes) -> np.ndarray:
         up = up - (up @ normal) * normal
         up = _snap(up / np.linalg.norm(up))
     ident = np.array([np.cross(normal, up), normal, up])
-    feet = find_feet(robot, root, poses, ident)
-    forward, why = forward_hint(robot, poses, _axis, [f.link for f in feet], foot_reach(feet, robot, poses), normal, up)
+    feet = find_feet(robot, root, poses, ident, urdf_path)
+    forward, why = forward_hint(robot, poses, _axis, [f.link for f in feet], foot_reach(feet, robot, poses, urdf_path), normal, up)
     if forward is None:
         forward = np.cross(normal, up) * (1.0 if np.cross(normal, up) @ np.array([1.0, 0.0, 0.0]) >= -1e-12 else -1.0)
     n = normal if np.cross(normal, up) @ forward > 0 else -normal
@@ -1013,10 +1013,11 @@ def read_urdf(source: str, is_text: bool = False) -> Reading:
     poses = zero_pose(robot, root, root_pose)
     efforts = _geared_efforts(robot, facts, efforts, poses, notes)
     spheres = _sphere_points(robot)
-    T = _turn(robot, root, poses, spheres, notes)
+    mesh_root = None if is_text else str(source)  # where mesh files are looked up from
+    T = _turn(robot, root, poses, spheres, notes, mesh_root)
     from .feet import find_feet
 
-    feet = find_feet(robot, root, poses, T)
+    feet = find_feet(robot, root, poses, T, mesh_root)
     if feet:
         added, soles, feet_names = _add_foot_contacts(robot, poses, feet, T, notes)
     else:

@@ -493,3 +493,30 @@ def cassie() -> str:
         gears = (("hip_abduction", 25), ("hip_rotation", 25), ("hip_flexion", 16), ("knee_joint", 16), ("toe_joint", 50))
         s += "".join(transmission(f"{j}_{side}", r) for j, r in gears)
     return s + "</robot>\n"
+
+
+def mesh_feet(foot_mesh: str) -> str:
+    """A kneeless planar biped whose feet are drawn only by a mesh file, ``foot_mesh`` (looked up
+    beside the URDF, as real files' ``package://`` meshes are): the feet come from the mesh's extent
+    when the file is there, from the links' frames when the file was not copied."""
+
+    def link(name, mass, z, shape=""):
+        return (
+            f'  <link name="{name}"><inertial><origin xyz="0 0 {z!r}"/><mass value="{mass!r}"/>'
+            f'<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>{shape}</link>\n'
+        )
+
+    s = '<?xml version="1.0"?>\n<robot name="mesh_feet">\n' + link("pelvis", 8.0, 0.05)
+    for side, y in (("left", 0.1), ("right", -0.1)):
+        s += link(f"{side}_leg", 2.0, -0.3)
+        s += (
+            f'  <joint name="{side}_hip" type="revolute"><parent link="pelvis"/><child link="{side}_leg"/><origin xyz="0 {y!r} 0"/>'
+            '<axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="50" velocity="10"/></joint>\n'
+        )
+        mesh = f'<collision><origin xyz="0.03 0 0"/><geometry><mesh filename="{foot_mesh}"/></geometry></collision>'
+        s += link(f"{side}_foot", 0.5, 0.0, mesh)
+        s += (
+            f'  <joint name="{side}_ankle" type="revolute"><parent link="{side}_leg"/><child link="{side}_foot"/><origin xyz="0 0 -0.6"/>'
+            '<axis xyz="0 1 0"/><limit lower="-0.5" upper="0.5" effort="20" velocity="10"/></joint>\n'
+        )
+    return s + "</robot>\n"

@@ -10,12 +10,12 @@ import tomllib
 import numpy as np
 import pinocchio as pin
 import pytest
-from foreign_urdf import cassie, compass, drake_kneed_compass, drake_rimless_wheel, flamingo, humanoid, rabbit
+from foreign_urdf import cassie, compass, drake_kneed_compass, drake_rimless_wheel, flamingo, humanoid, mesh_feet, rabbit
 
 from pinbiped import Biped
 from pinbiped.cli import main
 from pinbiped.poincare import find_fixed_point
-from pinbiped.urdf_read import read_urdf, urdf_xml
+from pinbiped.urdf_read import read_urdf, urdf_xml, zero_pose
 
 DRAKE_PERIOD = 0.734460621336  # [s] Drake's CompassGait limit cycle at slope 0.0525 (m = 5, mH = 10, l = 1, a = b = 0.5)
 
@@ -301,6 +301,35 @@ def test_walk_locks_passive_ankles_for_a_powered_gait_and_records_its_spec(tmp_p
     heel, toe = doc["sole"]
     assert heel <= doc["zmp_range"][0] <= doc["zmp_range"][1] <= toe
     assert main(["view", str(tmp_path / "out" / "walk.npz"), "--html", str(tmp_path / "v.html")]) == 0
+
+
+@pytest.mark.parametrize("shape", ["plate", "ball"])
+def test_feet_drawn_by_meshes_come_from_the_meshes_extent(tmp_path, shape):
+    """A foot drawn only by a mesh file found beside the URDF, 3 cm ahead of the ankle: a plate
+    0.2 m long and 3 cm thick is a sole, its contact mid-plate on its bottom, heel and toe 0.1 m
+    from it; a ball of radius 2 cm is a point foot at its bottom (a round bottom is no sole).
+    Copied without its mesh, the file gives no sole (the feet fall back to the links' frames)."""
+    import trimesh
+
+    mesh = trimesh.creation.box((0.2, 0.08, 0.03)) if shape == "plate" else trimesh.creation.icosphere(4, radius=0.02)
+    mesh.export(tmp_path / "foot.stl")
+    (tmp_path / "robot.urdf").write_text(mesh_feet("foot.stl"))
+    r = read_urdf(str(tmp_path / "robot.urdf"))
+    assert len(r.feet) == 2
+    poses = zero_pose(r.urdf.robot, r.root)
+    for contact in r.feet:
+        side = contact.split("_")[0]
+        ankle = poses[f"{side}_foot"][:3, 3]
+        point = poses[contact][:3, 3] - ankle
+        below = 0.015 if shape == "plate" else 0.02
+        assert point == pytest.approx([0.03, 0.0, -below], abs=1e-3)
+        if shape == "plate":
+            assert r.soles[contact] == pytest.approx((-0.1, 0.1), abs=1e-6)
+        else:
+            assert contact not in r.soles
+    (tmp_path / "alone").mkdir()
+    (tmp_path / "alone" / "robot.urdf").write_text(mesh_feet("foot.stl"))
+    assert read_urdf(str(tmp_path / "alone" / "robot.urdf")).soles == {}  # no mesh beside it: no sole known
 
 
 def test_check_says_how_it_decided_the_plane_and_the_feet(tmp_path, capsys):

@@ -24,6 +24,7 @@ from meshcat.servers.tree import SceneTree, find_node, walk
 from meshcat.servers.zmqserver import VIEWER_ROOT, create_command
 
 from ..errors import PinbipedError
+from ..meshes import resolve_mesh
 from ..robot import Biped
 from ..trajectory import Trajectory
 from .hud import HUD_DIV, HUD_STYLE, LOCK_COLOR, HudFrames, animate_visible, draw_live_hud, hud_frames, hud_script, locked_at
@@ -143,31 +144,6 @@ def draw_ground(vis, biped: Biped, x_min: float, x_max: float, footprints=()) ->
     for k, x in enumerate(footprints):
         vis[f"{ROOT}/footprints/{k}"].set_object(g.Box([0.06, 0.12, 0.004]), g.MeshLambertMaterial(color=0x404040))
         vis[f"{ROOT}/footprints/{k}"].set_transform(world_from_ground(biped.slope, x))
-
-
-def resolve_mesh(filename: str, urdf_path: str) -> Path:
-    """A mesh file named in a URDF: relative to the URDF, ``file://``, or ``package://PKG/...``
-    looked up beside the URDF's folders, in example-robot-data and on ROS_PACKAGE_PATH."""
-    if filename.startswith("file://"):
-        return Path(filename[7:])
-    if not filename.startswith("package://"):
-        p = Path(filename)
-        return p if p.is_absolute() else Path(urdf_path).parent / p
-    pkg, _, rest = filename[len("package://") :].partition("/")
-    roots = list(Path(urdf_path).resolve().parents)
-    try:
-        import example_robot_data
-
-        robots = Path(example_robot_data.getModelPath("bolt_description/robots/bolt.urdf"))
-        roots.append(robots.parent if pkg == "example-robot-data" else robots)
-    except Exception:  # example-robot-data not installed or moved: other roots still apply
-        pass
-    roots += [Path(p) for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
-    for root in roots:
-        for cand in (root / pkg / rest, root / rest):
-            if cand.exists():
-                return cand
-    raise PinbipedError(f"mesh '{filename}' of {urdf_path} not found (looked in {len(roots)} folders)")
 
 
 MESH_LOADERS = {".stl": g.StlMeshGeometry, ".obj": g.ObjMeshGeometry, ".dae": g.DaeMeshGeometry}  # what meshcat shows
