@@ -47,10 +47,12 @@ def _origin(x) -> np.ndarray:
     return np.eye(4) if x is None else np.asarray(x, dtype=float)
 
 
-def shape_points(geom, pose: np.ndarray, urdf_path: str | None = None) -> list[np.ndarray]:
+def shape_points(geom, pose: np.ndarray, urdf_path: str | None = None, rods: bool = False) -> list[np.ndarray]:
     """Points of one URDF geometry (its corners, or its extreme points along the axes) in the world
     frame, ``pose`` being the geometry's world pose; a mesh's hull vertices when its file is found
-    from ``urdf_path`` and readable, else [] (a file copied without its meshes)."""
+    from ``urdf_path`` and readable, else [] (a file copied without its meshes).
+    ``rods``: a cylinder gives its axis's ends only (a visual rod drawing a leg ends in a point).
+    """
     from .meshes import mesh_points
 
     R, p = pose[:3, :3], pose[:3, 3]
@@ -65,6 +67,8 @@ def shape_points(geom, pose: np.ndarray, urdf_path: str | None = None) -> list[n
         r, half = float(geom.cylinder.radius), float(geom.cylinder.length or 0.0) / 2
         angles = np.linspace(0, 2 * np.pi, 16, endpoint=False)
         local = [np.array([r * np.cos(a), r * np.sin(a), s * half]) for a in angles for s in (-1, 1)]
+        if rods:
+            local = [np.array([0.0, 0.0, s * half]) for s in (-1, 1)]
     elif geom.mesh is not None and geom.mesh.filename:
         hull = mesh_points(geom.mesh.filename, urdf_path, geom.mesh.scale)
         local = [] if hull is None else list(hull)
@@ -73,12 +77,12 @@ def shape_points(geom, pose: np.ndarray, urdf_path: str | None = None) -> list[n
 
 def link_points(link, pose: np.ndarray, urdf_path: str | None = None) -> list[np.ndarray]:
     """World points of a link's collision shapes (its visuals when none of its collision shapes
-    gives points: a collision mesh whose file is missing)."""
+    gives points: a collision mesh whose file is missing; a visual cylinder is a rod, its ends)."""
     out = []
-    for shapes in (link.collisions, link.visuals):
+    for shapes, rods in ((link.collisions, False), (link.visuals, True)):
         for s in shapes:
             if s.geometry is not None:
-                out += shape_points(s.geometry, pose @ _origin(s.origin), urdf_path)
+                out += shape_points(s.geometry, pose @ _origin(s.origin), urdf_path, rods)
         if out:
             break
     return out

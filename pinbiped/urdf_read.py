@@ -559,6 +559,62 @@ def _strip_base(robot, root: str, notes: list[str], actuated=lambda j: False) ->
     return root, pose, tuple(removed_j)
 
 
+def _hang_legs_drawn_up(robot, root: str, root_pose, notes: list[str]) -> None:
+    """Legs drawn pointing up (FROST's RABBIT: thighs and shins above the hips in the zero pose,
+    nothing of the robot below them) turned down: each pair of mirrored joints at the root whose
+    subtrees reach above them while no part of the robot lies below them gets a half turn about its
+    axis in its origin, so that angle 0 hangs the leg down (the file's angle = this angle + pi; the
+    limits move with it)."""
+    from .sides import mirror_of
+
+    poses = zero_pose(robot, root, root_pose)
+    links = {lk.name: lk for lk in robot.links}
+
+    def points(name: str) -> list[np.ndarray]:
+        pose = poses[name]
+        out = [pose[:3, 3]]
+        lk = links[name]
+        if lk.inertial is not None and (lk.inertial.mass or 0) > 0:
+            out.append((pose @ _origin(lk.inertial.origin))[:3, 3])
+        for shape in lk.visuals or lk.collisions:
+            out.append((pose @ _origin(shape.origin))[:3, 3])
+        return out
+
+    def subtree(name: str) -> list[str]:
+        out, stack = [], [name]
+        while stack:
+            n = stack.pop()
+            out.append(n)
+            stack.extend(j.child for j in robot.joints if j.parent == n)
+        return out
+
+    lowest = min(p[2] for n in poses for p in points(n))
+    tops = {j.name: j for j in robot.joints if j.parent == root and j.type in ("revolute", "continuous")}
+    up = []
+    for name, j in tops.items():
+        z = poses[j.child][2, 3]
+        reach = max(p[2] for n in subtree(j.child) for p in points(n))
+        twin = mirror_of(name, set(tops))
+        if twin is not None and lowest >= z - 1e-9 and reach > z + 0.05:
+            up.append(j)
+    if len(up) < 2:
+        return
+    for j in up:
+        axis = _axis(j)
+        half = np.eye(4)
+        half[:3, :3] = 2.0 * np.outer(axis, axis) - np.eye(3)  # a half turn about the axis
+        j.origin = _origin(j.origin) @ half
+        if j.limit is not None:
+            if j.limit.lower is not None:
+                j.limit.lower = float(j.limit.lower) - math.pi
+            if j.limit.upper is not None:
+                j.limit.upper = float(j.limit.upper) - math.pi
+    notes.append(
+        f"legs drawn pointing up (nothing of the robot below the hips): {', '.join(j.name for j in up)} turned by a half turn "
+        "so that angle 0 hangs each leg down (the file's angle = this one + pi)"
+    )
+
+
 def zero_pose(robot, root: str, root_pose: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """World pose (4x4) of every link in the zero configuration, the root at ``root_pose``."""
     poses = {root: np.eye(4) if root_pose is None else root_pose}
@@ -1010,6 +1066,7 @@ def read_urdf(source: str, is_text: bool = False) -> Reading:
             raise PinbipedError(f"joint '{j.name}': <origin> has a non-finite entry")
     root, root_pose, removed = _strip_base(robot, root, notes, lambda j: _actuated(facts, j.name))
     mimic, passive, efforts = _joint_facts(robot, facts, notes)
+    _hang_legs_drawn_up(robot, root, root_pose, notes)
     poses = zero_pose(robot, root, root_pose)
     efforts = _geared_efforts(robot, facts, efforts, poses, notes)
     spheres = _sphere_points(robot)

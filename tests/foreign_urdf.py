@@ -520,3 +520,36 @@ def mesh_feet(foot_mesh: str) -> str:
             '<axis xyz="0 1 0"/><limit lower="-0.5" upper="0.5" effort="20" velocity="10"/></joint>\n'
         )
     return s + "</robot>\n"
+
+
+def frost_rabbit() -> str:
+    """A five-link planar walker as FROST writes RABBIT: the thighs and shins drawn pointing up from
+    the hips in the zero pose (their angle 0 is the leg raised overhead; nothing of the robot lies
+    below the hips), the torso above too, ``continuous`` joints without limits or transmissions'
+    effort, each link a visual rod (a cylinder) and no collision shape."""
+
+    def link(name, mass, com, iyy, length):
+        return (
+            f'  <link name="{name}"><inertial><origin xyz="0 0 {com!r}"/><mass value="{mass!r}"/>'
+            f'<inertia ixx="0" ixy="0" ixz="0" iyy="{iyy!r}" iyz="0" izz="0"/></inertial>'
+            f'<visual><origin xyz="0 0 {length / 2!r}"/><geometry><cylinder length="{length!r}" radius="0.025"/></geometry>'
+            "</visual></link>\n"
+        )
+
+    def joint(name, parent, child, z):
+        return (
+            f'  <joint name="{name}" type="continuous"><origin xyz="0 0 {z!r}"/><axis xyz="0 1 0"/>'
+            f'<parent link="{parent}"/><child link="{child}"/></joint>\n'
+        )
+
+    s = '<?xml version="1.0"?>\n<robot name="five_link_walker">\n' + link("torso", 12.0, 0.24, 1.33, 0.63)
+    for side in ("right", "left"):
+        s += link(f"{side}_thigh", 6.8, 0.11, 0.47, 0.4) + link(f"{side}_shin", 3.2, 0.24, 0.2, 0.4)
+        s += joint(f"q1_{side}", "torso", f"{side}_thigh", 0.0) + joint(f"q2_{side}", f"{side}_thigh", f"{side}_shin", 0.4)
+        s += (
+            f'  <transmission name="{side}_hip_trans" type="pr2_mechanism_model/SimpleTransmission"><joint name="q1_{side}"/>'
+            f'<actuator name="{side}_hip_motor"><mechanicalReduction>50</mechanicalReduction></actuator></transmission>\n'
+            f'  <transmission name="{side}_knee_trans" type="pr2_mechanism_model/SimpleTransmission"><joint name="q2_{side}"/>'
+            f'<actuator name="{side}_knee_motor"><mechanicalReduction>50</mechanicalReduction></actuator></transmission>\n'
+        )
+    return s + "</robot>\n"

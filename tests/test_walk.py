@@ -10,7 +10,17 @@ import tomllib
 import numpy as np
 import pinocchio as pin
 import pytest
-from foreign_urdf import cassie, compass, drake_kneed_compass, drake_rimless_wheel, flamingo, humanoid, mesh_feet, rabbit
+from foreign_urdf import (
+    cassie,
+    compass,
+    drake_kneed_compass,
+    drake_rimless_wheel,
+    flamingo,
+    frost_rabbit,
+    humanoid,
+    mesh_feet,
+    rabbit,
+)
 
 from pinbiped import Biped
 from pinbiped.cli import main
@@ -330,6 +340,20 @@ def test_feet_drawn_by_meshes_come_from_the_meshes_extent(tmp_path, shape):
     (tmp_path / "alone").mkdir()
     (tmp_path / "alone" / "robot.urdf").write_text(mesh_feet("foot.stl"))
     assert read_urdf(str(tmp_path / "alone" / "robot.urdf")).soles == {}  # no mesh beside it: no sole known
+
+
+def test_legs_drawn_pointing_up_are_hung_down_and_the_walker_walks(tmp_path, capsys):
+    """FROST's RABBIT style (legs drawn up from the hips, visual rods only): the hips get a half turn
+    (said in check), the feet are points at the shins' far ends, 0.8 m below the hips, and walk finds
+    a powered gait of its four joints with the point feet unactuated."""
+    r = read_urdf(frost_rabbit(), is_text=True)
+    assert any("legs drawn pointing up" in n and "q1_right, q1_left" in n for n in r.notes)
+    assert r.soles == {} and len(r.feet) == 2  # rods end in points: no sole from a rod's end face
+    poses = zero_pose(r.urdf.robot, r.root)
+    for foot in r.feet:
+        assert poses[foot][:3, 3] - poses[r.root][:3, 3] == pytest.approx([0.0, poses[foot][1, 3], -0.8], abs=1e-9)
+    doc = _powered_walk(tmp_path, capsys, frost_rabbit())
+    assert doc["zmp_range"] is None and set(doc["peak_torque"]) == {"q1_right", "q2_right", "q1_left", "q2_left"}
 
 
 def test_check_says_how_it_decided_the_plane_and_the_feet(tmp_path, capsys):
