@@ -675,14 +675,17 @@ def cmd_learn(args) -> int:
 
     if args.every < 1:
         raise PinbipedError(f"--every must be a positive number of iterations, got {args.every}")
+    if args.out:
+        _check_out_folder(args.out)
+        if not args.checkpoint:  # a run with an output folder keeps its learner there: nothing lost to a Ctrl-C
+            Path(args.out).mkdir(parents=True, exist_ok=True)
+            args.checkpoint = str(Path(args.out) / "checkpoint.npz")
     if args.resume and not args.checkpoint:
-        raise PinbipedError("--resume needs --checkpoint FILE")
+        raise PinbipedError("--resume needs --checkpoint FILE (or --out DIR, whose checkpoint.npz it continues)")
     if args.checkpoint:  # checked before the run, so that its result cannot be lost at the end
         from pinbiped.controllers.ilc_checkpoint import check_writable
 
         check_writable(args.checkpoint)
-    if args.out:
-        _check_out_folder(args.out)
     biped = Biped.from_urdf(args.robot)
     if args.ankle_torque and not has_ankle_motor(biped):
         from dataclasses import replace
@@ -706,6 +709,9 @@ def cmd_learn(args) -> int:
     shown = bool(np.all(np.isfinite(learned.q)) and np.all(np.isfinite(learned.v)))  # not a trial that blew up
     doc = {"robot": biped.name, "method": "ilc", "optimizer": settings.optimizer, "law": settings.law, "t1": settings.t1, **res.summary()}
     doc["settings"] = json.loads(settings.to_json())
+    doubts = []
+    if shown and learned.n_steps:  # what the learned walk itself shows, and whether the robot could walk it
+        doc["honesty"], doubts = _learned_honesty(biped, learned)
     if args.out:
         from .viz.plots import series, stick_diagrams
 
@@ -743,6 +749,8 @@ def cmd_learn(args) -> int:
         _show(args, [(biped, learned)], "pinbiped: learned gait (ILC)")
     elif args.out or args.html or args.serve:
         print(f"pinbiped: warning: the best trial blew up ({res.status}); no learned.npz and no viewer", file=sys.stderr)
+    for doubt in doubts:
+        print(f"pinbiped: warning: the learned gait {doubt}", file=sys.stderr)
     if args.json:
         _print_json(doc)
     else:
@@ -759,6 +767,33 @@ def cmd_learn(args) -> int:
             )
         print(line + (f"; {res.reason}" if res.reason else ""))
     return 0 if res.status in (LearnStatus.DONE, LearnStatus.CONVERGED) else 1
+
+
+def _learned_honesty(biped, traj) -> tuple[dict, list[str]]:
+    """The learned walk's honesty numbers (``walk.honesty``: friction, ZMP, swing foot, torques)
+    and what in them says the robot could not walk it: a friction ratio over 1, an ankle torque
+    needing a foot longer than the sole (a point foot: than half the leg), no forward step, a
+    torque over its joint's effort limit."""
+    from pinbiped.controllers.gait_opt import leg_length
+
+    from .metrics import step_metrics, summary
+    from .walk import honesty
+
+    m = summary(step_metrics(biped, traj))
+    h = {**honesty(biped, traj, m), "step_length": m["step_length"]}
+    doubts = []
+    if h["friction_ratio_max"] > 1.0:
+        doubts.append(f"needs a friction ratio of {h['friction_ratio_max']:.3g} (over 1: the stance foot would slip)")
+    need, sole = h["foot_length_needed"], h["sole"]
+    room = sole[1] - sole[0] if sole else 0.5 * leg_length(biped)
+    if need is not None and need > room + 1e-9:
+        doubts.append(f"needs a foot {need:.3g} m long for its ankle torque ({'the sole is' if sole else 'half the leg is'} {room:.3g} m)")
+    if not m["step_length"] > 0.01:
+        doubts.append(f"does not step forward (mean step {m['step_length']:.3g} m)")
+    over = {j: (tau, h["effort_limit"][j]) for j, tau in h["peak_torque"].items() if tau > h["effort_limit"].get(j, math.inf)}
+    if over:
+        doubts.append("exceeds the URDF's effort limits: " + ", ".join(f"{j} {tau:.3g} of {lim:.3g} N m" for j, (tau, lim) in over.items()))
+    return h, doubts
 
 
 def _powered(biped, *, slope, speed, progress, checkpoint):
@@ -1048,9 +1083,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--t1", type=float, default=None, help="step time [s] (default 0.8)")
     p.add_argument("--ankle-torque", action="store_true", help="add a torque at a point foot (the papers' flat foot)")
     p.add_argument("--paper", action="store_true", help="the printed §5 settings (gains, fixed K, no probe bound)")
-    p.add_argument("--checkpoint", metavar="FILE", help="save the learner here every --every iterations and at the end")
+    p.add_argument(
+        "--checkpoint",
+        metavar="FILE",
+        help="save the learner here every --every iterations, at the end and on Ctrl-C (default with --out DIR: DIR/checkpoint.npz)",
+    )
     p.add_argument("--every", type=int, default=100, help="checkpoint period [iterations]")
-    p.add_argument("--resume", action="store_true", help="continue the run saved in --checkpoint")
+    p.add_argument("--resume", action="store_true", help="continue the run saved in --checkpoint (or in --out DIR)")
     p.add_argument("--out", metavar="DIR", help="write Fig. 4-6 as PNG, the learned gait (.npz) and result.json")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     _view_args(p)

@@ -257,6 +257,46 @@ def test_sigint_mid_run_then_resume_equals_an_uninterrupted_run(tmp_path):
         assert doc[k] == ref[k], k
 
 
+def test_an_out_folder_keeps_the_learner_on_ctrl_c_without_a_checkpoint_flag(tmp_path):
+    """`learn ilc --out DIR` without --checkpoint: a Ctrl-C keeps DIR/checkpoint.npz (once nothing
+    was kept), and `--out DIR --resume` finishes the run from it, writing the results beside it."""
+    out = tmp_path / "run"
+    args = [sys.executable, "-m", "pinbiped.cli", "learn", "ilc", "compass", "--optimizer", "steepest", "--iterations", "1000"]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    p = subprocess.Popen(
+        args + ["--out", str(out), "--every", "20", "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+    )
+    ck = out / "checkpoint.npz"
+    deadline = time.monotonic() + 300
+    while not ck.exists() and p.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=300)
+    assert p.returncode == 130, err
+    assert f"checkpoint {ck} kept" in err
+    with np.load(ck) as z:
+        assert 0 < int(z["scalars"][1]) < 1000
+    done = subprocess.run(args + ["--out", str(out), "--resume", "--json"], capture_output=True, text=True, env=env, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)["iterations"] > 0 and (out / "result.json").exists()
+
+
+def test_a_learned_gait_the_robot_could_not_walk_is_said(tmp_path, capsys):
+    """The compass learns a periodic gait with an ankle torque whose ZMP spans 0.74 m, more than
+    half its 1 m leg: the learner says so in one warning line, with the same foot length as
+    ``pinbiped metrics`` of the saved walk and as the JSON's honesty numbers."""
+    capsys.readouterr()
+    assert main(["learn", "ilc", "compass", "--ankle-torque", "--iterations", "30", "--out", str(tmp_path / "o"), "--json"]) == 0
+    out, err = capsys.readouterr()
+    doc = json.loads(out)
+    need = doc["honesty"]["foot_length_needed"]
+    assert need > 0.5 and doc["honesty"]["step_length"] > 0.3
+    assert f"pinbiped: warning: the learned gait needs a foot {need:.3g} m long for its ankle torque (half the leg is 0.5 m)" in err
+    assert main(["metrics", str(tmp_path / "o" / "learned.npz"), "--json"]) == 0
+    m = json.loads(capsys.readouterr().out)["summary"]
+    assert m["foot_length_needed"] == pytest.approx(need, rel=1e-12)
+
+
 def test_learn_outputs_are_strict_json(tmp_path, capsys):
     """--json and result.json: null for a non-finite number, never NaN (a first trial that falls
     has no finite periodicity error)."""
