@@ -25,8 +25,8 @@ sqrt(g/l), a of g/l, T of sqrt(l/g)), its KKT system sparse (SuperLU). Its Hessi
 grid point: the cost's Gauss–Newton term plus each point's second derivatives weighted by the cost
 and the multipliers (forward differences of the analytic Jacobians, 3 n point evaluations),
 projected onto the positive semi-definite cone, so no inertia correction is needed. On the kneed
-biped it converges in ~60 iterations (~10 s); scipy's SLSQP (``method='slsqp'``, dense BFGS) had
-not converged after 400 iterations and 110 s on the same problem.
+biped it converges in ~60 iterations (~10 s); scipy's SLSQP (dense BFGS), measured first, had not
+converged after 400 iterations and 110 s on the same problem.
 
 The controller that walks the result on the hybrid simulator is ``controllers.gait_track.GaitTracker``
 (``PoweredGait.controller(biped)``).
@@ -44,7 +44,6 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 from scipy import sparse
-from scipy.optimize import minimize
 
 from pinbiped import Biped, PinbipedError, validate
 from pinbiped.atomic import write_atomically
@@ -951,7 +950,6 @@ def find_powered_gait(
     checkpoint: str | Path | None = None,
     sole: tuple[float, float] | None = None,
     max_iter: int = 200,
-    method: str = "ipm",
     margin: float = 0.05,
 ) -> PoweredGait:
     """A powered periodic gait of ``biped`` minimising ∫|τ|² dt (see the module docstring).
@@ -964,8 +962,7 @@ def find_powered_gait(
     tqdm-like object updated per solver iteration; checkpoint: a .npz path where the best iterate
     is kept (a search given an existing checkpoint of the same problem starts from it); sole:
     (heel, toe) [m] for contacts the spec gives none (``spec.soles``, when the spec has that field);
-    max_iter: solver iterations; method: 'ipm' (the interior point below, default) or 'slsqp'
-    (scipy's, for comparison); margin: the friction cone, the sole and the torque limits are
+    max_iter: iterations of the interior-point solver; margin: the friction cone, the sole and the torque limits are
     tightened by this fraction in the search, so that the walked gait (which leaves the plan
     between grid points) still keeps the requested ones.
     Raises PinbipedError with one line when no gait is found (the constraint that fails)."""
@@ -975,7 +972,6 @@ def find_powered_gait(
     mu = validate.friction(mu)
     knots = 16 if knots is None else validate.integer("knots (collocation intervals per step)", knots, 4, 200)
     max_iter = validate.integer("max_iter", max_iter, 1, 100_000)
-    method = validate.choice("method", method, ("ipm", "slsqp"))
     margin = validate.number("margin", margin, 0.0, 0.5)
     if len(biped.contacts) != 2:
         raise PinbipedError(f"{biped.name} has {len(biped.contacts)} contacts; find_powered_gait needs a biped (two contacts)")
@@ -1015,7 +1011,7 @@ def find_powered_gait(
     sig = _signature(biped, prob, slope)
     resume = _load_checkpoint(checkpoint, sig, prob.nz) if checkpoint is not None else None
     z0 = resume["z"] if resume is not None else prob.guess(T0)
-    state = resume.get("state") if resume is not None and method == "ipm" else None
+    state = resume.get("state") if resume is not None else None
     best = {"z": z0.copy(), "merit": (np.inf, np.inf), "written": 0.0, "state": state}
 
     def keep(z, it, st=None):
@@ -1033,10 +1029,7 @@ def find_powered_gait(
                 progress.set_postfix(cost=f"{f:.4g}", violation=f"{viol:.2g}", refresh=False)
 
     lo, hi = prob.bounds()
-    if method == "ipm":
-        z, iterations, message = _interior_point(prob, z0, lo, hi, max_iter, 1e-6, keep, state=state)
-    else:
-        z, iterations, message = _slsqp(prob, z0, lo, hi, max_iter, lambda z: keep(z, 0))
+    z, iterations, message = _interior_point(prob, z0, lo, hi, max_iter, 1e-6, keep, state=state)
     viol = prob.violation(z)
     if viol > FEAS_TOL and best["merit"][0] <= FEAS_TOL:
         z, viol = best["z"], best["merit"][0]
@@ -1056,31 +1049,6 @@ def find_powered_gait(
             f"after {iterations} iterations ({message})"
         )
     return _result(biped, prob, z, slope, iterations, message, time.perf_counter() - t_start)
-
-
-def _slsqp(prob: _Problem, z0, lo, hi, max_iter: int, callback):
-    """The same problem by scipy's SLSQP (dense, quasi-Newton): the comparison method."""
-    D = prob.zscale
-
-    def fun(y):
-        f, gz = prob.cost(y * D)
-        return f, gz * D
-
-    cons = [
-        {"type": "eq", "fun": lambda y: prob.constraints(y * D)[0], "jac": lambda y: prob.constraints(y * D)[1] * D},
-        {"type": "ineq", "fun": lambda y: prob.constraints(y * D)[2], "jac": lambda y: prob.constraints(y * D)[3] * D},
-    ]
-    sol = minimize(
-        fun,
-        z0 / D,
-        jac=True,
-        method="SLSQP",
-        bounds=list(zip(lo / D, hi / D)),
-        constraints=cons,
-        callback=lambda y: callback(y * D),
-        options={"maxiter": max_iter, "ftol": 1e-9},
-    )
-    return sol.x * D, int(sol.nit), str(sol.message)
 
 
 def _signature(biped: Biped, prob: _Problem, slope: float) -> str:

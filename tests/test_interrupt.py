@@ -43,6 +43,7 @@ COMMANDS = {
     "urdf": ["urdf", "rimless-wheel", "-o", "{d}/wheel.urdf", "--force"],
     "plan": ["plan", "dgf", "compass", "--plan", "{d}/long_plan.toml", "--html", "{d}/plan.html"],
     "learn": ["learn", "ilc", "compass", "--iterations", "50"],
+    "walk": ["walk", "{d}/plain.urdf", "--out", "{d}/walked", "--steps", "1000"],
 }
 
 
