@@ -171,10 +171,15 @@ def find_feet(robot, root: str, poses: dict[str, np.ndarray], T: np.ndarray, urd
     twin = mirror_of(first, {link.name for link in robot.links})
 
     def other_leg(n: str, p: np.ndarray) -> str | None:
-        """The legs' branching link when ``n`` is on another leg than the first foot, else None."""
-        top = next(x for x in _ancestry(robot, n) if x in chain1)
-        o = T @ poses[top][:3, 3]
-        return top if min(o[2] - pts[0][1][2], o[2] - p[2]) >= 0.25 * height else None
+        """The legs' branching link when ``n`` is on another leg than the first foot, else None: the
+        legs part at least a quarter of the robot's height above both points (where they part: the
+        joints at the top of each leg, the branching link's origin when one is the link itself; a
+        base whose frame sits at the ground, as onshape-to-robot writes it, parts them at the hips)."""
+        chain = _ancestry(robot, n)
+        top = next(x for x in chain if x in chain1)
+        below = [c[c.index(top) - 1] for c in (chain, chain1) if c.index(top) > 0]
+        z = min((T @ poses[b][:3, 3])[2] for b in below) if len(below) == 2 else (T @ poses[top][:3, 3])[2]
+        return top if min(z - pts[0][1][2], z - p[2]) >= 0.25 * height else None
 
     second = branch = None
     for n, p in sorted(pts, key=lambda t: (t[0] != twin, t[1][2])):  # the mirror image first

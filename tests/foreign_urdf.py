@@ -261,7 +261,9 @@ def drake_kneed_compass(mH: float = 10.0, m: float = 2.5, l: float = 0.5) -> str
     return s + "</robot>\n"
 
 
-def humanoid(facing: str = "+x", fingers: int = 5, imu: bool = True, waist: bool = False, sphere_feet: bool = False) -> str:
+def humanoid(
+    facing: str = "+x", fingers: int = 5, imu: bool = True, waist: bool = False, sphere_feet: bool = False, ground_frame: bool = False
+) -> str:
     """A small 3D humanoid as robot toolchains write it: a pelvis root, legs of hip yaw, roll, pitch,
     knee (stop at 0, bending back), ankle pitch and roll, box feet reaching further ahead of the
     ankle than behind, IMU links on the pelvis and each foot, arms of shoulder pitch and roll and an
@@ -269,7 +271,9 @@ def humanoid(facing: str = "+x", fingers: int = 5, imu: bool = True, waist: bool
     the legs' pitch joints), a head. ``facing``: where it looks, '+x', '-x' or '+y' (then its lateral
     axis is x: drawn in the y-z plane). ``waist``: both legs hang from a hip body on a waist yaw
     joint (Hubo); ``sphere_feet``: each foot is four zero-radius collision spheres at its corners
-    (Atlas, G1) instead of a box."""
+    (Atlas, G1) instead of a box; ``ground_frame``: the pelvis's frame at the ground, 0.92 m below
+    its hips (as onshape-to-robot writes a base: Berkeley Humanoid Lite)."""
+    up = 0.92 if ground_frame else 0.0  # [m] the pelvis's frame this far below where it is otherwise
     turn = {"+x": (1, 0, 0, 1), "-x": (-1, 0, 0, -1), "+y": (0, -1, 1, 0)}[facing]  # (forward, lateral) in the file's x-y
 
     def xy(fx: float, ly: float) -> tuple[float, float]:  # forward fx and left ly in the file's frame
@@ -299,17 +303,24 @@ def humanoid(facing: str = "+x", fingers: int = 5, imu: bool = True, waist: bool
     def fixed(name, parent, child, xyz):
         return f'  <joint name="{name}" type="fixed"><parent link="{parent}"/><child link="{child}"/><origin xyz="{xyz}"/></joint>\n'
 
-    s = '<?xml version="1.0"?>\n<robot name="toy_humanoid">\n' + link("pelvis", 8.0, "0 0 0.05", inertia=0.05)
+    s = '<?xml version="1.0"?>\n<robot name="toy_humanoid">\n' + link("pelvis", 8.0, f"0 0 {0.05 + up!r}", inertia=0.05)
     if waist:
-        s += link("hip_body", 1.0) + joint("waist_yaw", "revolute", "pelvis", "hip_body", "0 0 0", "0 0 1", -1.0, 1.0)
+        s += link("hip_body", 1.0) + joint("waist_yaw", "revolute", "pelvis", "hip_body", f"0 0 {up!r}", "0 0 1", -1.0, 1.0)
     if imu:
-        s += '  <link name="pelvis_imu_link"/>\n' + fixed("pelvis_imu_joint", "pelvis", "pelvis_imu_link", v(0, 0, -0.08))
-    s += link("torso", 12.0, "0 0 0.2", inertia=0.2) + fixed("waist", "pelvis", "torso", "0 0 0.1")
+        s += '  <link name="pelvis_imu_link"/>\n' + fixed("pelvis_imu_joint", "pelvis", "pelvis_imu_link", v(0, 0, -0.08 + up))
+    s += link("torso", 12.0, "0 0 0.2", inertia=0.2) + fixed("waist", "pelvis", "torso", f"0 0 {0.1 + up!r}")
     s += link("head", 2.0, "0 0 0.08") + joint("neck_pitch", "revolute", "torso", "head", "0 0 0.45", ax("pitch"), -0.5, 0.5)
     for side, sign in (("left", 1.0), ("right", -1.0)):
         hip = f"{side}_hip"
         s += link(f"{hip}_yaw_link", 0.5) + joint(
-            f"{hip}_yaw", "revolute", "hip_body" if waist else "pelvis", f"{hip}_yaw_link", v(0, sign * 0.1, -0.05), ax("yaw"), -0.5, 0.5
+            f"{hip}_yaw",
+            "revolute",
+            "hip_body" if waist else "pelvis",
+            f"{hip}_yaw_link",
+            v(0, sign * 0.1, -0.05 + (0 if waist else up)),
+            ax("yaw"),
+            -0.5,
+            0.5,
         )
         s += link(f"{hip}_roll_link", 0.5) + joint(
             f"{hip}_roll", "revolute", f"{hip}_yaw_link", f"{hip}_roll_link", "0 0 0", ax("roll"), -0.4, 0.4

@@ -111,10 +111,14 @@ def test_an_eight_spoke_wheel_walks(tmp_path, capsys):
     assert doc["max_abs_multiplier"] == pytest.approx(math.cos(math.pi / 4) ** 2, abs=1e-4)
 
 
-@pytest.mark.parametrize("facing, style", [("+x", {}), ("-x", {}), ("+y", {}), ("+x", {"waist": True}), ("-x", {"sphere_feet": True})])
+@pytest.mark.parametrize(
+    "facing, style",
+    [("+x", {}), ("-x", {}), ("+y", {}), ("+x", {"waist": True}), ("-x", {"sphere_feet": True}), ("+x", {"ground_frame": True})],
+)
 def test_the_walking_plane_and_forward_come_from_the_legs(tmp_path, facing, style):
     """Drawn facing +x, -x or +y; both legs under a waist joint (Hubo); feet as four sole spheres
-    (Atlas, G1)."""
+    (Atlas, G1); the root's frame at the ground, below its hips (Berkeley Humanoid Lite: the legs
+    part at the hips, not at the root's origin)."""
     urdf = tmp_path / "h.urdf"
     urdf.write_text(humanoid(facing, **style))
     r = read_urdf(str(urdf))
