@@ -252,7 +252,8 @@ def guess_spec(urdf_path: str | Path, lock: dict[str, float] | None = None) -> d
     name_set = set(tree.links) | {j.name for j in robot.joints}
     mirror = mirror_pairs(name_set)
     zmin = min(tree.pos[c][2] for c in contacts)
-    root_height = tree.pos[root][2] - zmin
+    fall_frame = next((n for n in tree.links if n.startswith(f"{root}_com") and tree.pos[n][2] > tree.pos[root][2]), root)
+    root_height = tree.pos[fall_frame][2] - zmin  # the root's frame, or its centre of mass when the frame is at the ground
     # knees: movable joints on the path between the two feet other than the one(s) at the hip
     behind = "fall"
     nbodies = len(planar_joints) + 1
@@ -300,7 +301,7 @@ def guess_spec(urdf_path: str | Path, lock: dict[str, float] | None = None) -> d
         "min_step_time": 0.1 if planar_joints else 0.02,
         "min_step_length": 0.05 * max(root_height, 0.1),
         "max_step_time": 3.0,
-        "fall_frame": root,
+        "fall_frame": fall_frame,
         "fall_height": round(0.5 * root_height, 4) if root_height > 0 else 0.0,
         "behind": behind,
     }

@@ -857,7 +857,8 @@ def _add_foot_contacts(robot, poses, feet, T, notes) -> tuple[tuple[str, ...], d
 def _add_body_point(robot, root: str, poses, T, notes) -> None:
     """A frame ``<root>_com`` at the root body's centre of mass when every frame of that body (its
     welded links, the joints on it) sits at its origin in the walking plane: a torso with its hips at
-    its origin (RABBIT) has no second point for its angle otherwise."""
+    its origin (RABBIT) has no second point for its angle otherwise; or when its origin lies more
+    than 0.1 m below the joints on it (a base frame at the ground): the fall guard's frame."""
     yourdfpy = import_holding_sigint("yourdfpy")
 
     body, grew = {root}, True
@@ -867,7 +868,9 @@ def _add_body_point(robot, root: str, poses, T, notes) -> None:
         body |= more
     frames = [poses[n][:3, 3] for n in body] + [poses[j.child][:3, 3] for j in robot.joints if j.parent in body]
     o = T @ poses[root][:3, 3]
-    if any(np.hypot(*((T @ p) - o)[[0, 2]]) > 0.01 for p in frames):
+    tops = [(T @ poses[j.child][:3, 3])[2] for j in robot.joints if j.parent in body and j.type != "fixed"]
+    at_ground = bool(tops) and o[2] < min(tops) - 0.1  # a base frame below its hips (onshape-to-robot's, at the ground)
+    if not at_ground and any(np.hypot(*((T @ p) - o)[[0, 2]]) > 0.01 for p in frames):
         return
     links = {link.name: link for link in robot.links}
     masses = [(_mass(links[n]), (poses[n] @ _origin(links[n].inertial.origin))[:3, 3]) for n in body if _mass(links[n]) > 0]
@@ -885,7 +888,12 @@ def _add_body_point(robot, root: str, poses, T, notes) -> None:
     robot.links.append(yourdfpy.Link(name=name))
     robot.joints.append(yourdfpy.Joint(name=f"{name}_joint", type="fixed", parent=root, child=name, origin=origin))
     poses[name] = poses[root] @ origin
-    notes.append(f"frame '{name}' added at {root}'s centre of mass: its frames all sit at its origin (its angle is measured to it)")
+    why = (
+        "its origin lies below its hips (the fall guard watches this frame)"
+        if at_ground
+        else "its frames all sit at its origin (its angle is measured to it)"
+    )
+    notes.append(f"frame '{name}' added at {root}'s centre of mass: {why}")
 
 
 def _is_pitch(R: np.ndarray) -> bool:

@@ -130,6 +130,11 @@ def test_the_walking_plane_and_forward_come_from_the_legs(tmp_path, facing, styl
     # the feet are the box soles, not the IMU frames below them, heel to toe 0.22 m long
     assert r.feet == ("left_foot_sole", "right_foot_sole")
     assert r.soles["left_foot_sole"] == pytest.approx((-0.11, 0.11), abs=1e-9)
+    if style.get("ground_frame"):  # the fall guard watches the pelvis's centre of mass, not its frame at the ground
+        from pinbiped.init_spec import guess_spec
+
+        guard = guess_spec(urdf)["guard"]
+        assert guard["fall_frame"] == "pelvis_com" and 0.4 < guard["fall_height"] < 0.6
 
 
 def test_init_keeps_the_legs_pitch_joints_and_locks_the_rest(tmp_path):
