@@ -600,19 +600,94 @@ def _hang_legs_drawn_up(robot, root: str, root_pose, notes: list[str]) -> None:
     if len(up) < 2:
         return
     for j in up:
-        axis = _axis(j)
-        half = np.eye(4)
-        half[:3, :3] = 2.0 * np.outer(axis, axis) - np.eye(3)  # a half turn about the axis
-        j.origin = _origin(j.origin) @ half
-        if j.limit is not None:
-            if j.limit.lower is not None:
-                j.limit.lower = float(j.limit.lower) - math.pi
-            if j.limit.upper is not None:
-                j.limit.upper = float(j.limit.upper) - math.pi
+        _turn_joint_zero(j, math.pi)
     notes.append(
         f"legs drawn pointing up (nothing of the robot below the hips): {', '.join(j.name for j in up)} turned by a half turn "
         "so that angle 0 hangs each leg down (the file's angle = this one + pi)"
     )
+
+
+def _turn_joint_zero(j, angle: float) -> None:
+    """Joint ``j``'s zero moved by ``angle`` about its axis (its origin turned; limits moved with it):
+    the file's angle = the new angle + ``angle``."""
+    axis = _axis(j)
+    c, s_ = math.cos(angle), math.sin(angle)
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    turn = np.eye(4)
+    turn[:3, :3] = np.eye(3) + s_ * K + (1 - c) * K @ K
+    j.origin = _origin(j.origin) @ turn
+    if j.limit is not None:
+        if j.limit.lower is not None:
+            j.limit.lower = float(j.limit.lower) - angle
+        if j.limit.upper is not None:
+            j.limit.upper = float(j.limit.upper) - angle
+
+
+_PITCH_NEAR = math.cos(math.radians(35.0))  # a leg joint whose axis is this near the lateral axis is a pitch joint
+
+
+def _square_splayed_legs(robot, root: str, root_pose, notes: list[str]) -> None:
+    """Legs splayed in the zero pose (Digit's: their pitch axes tilted off the lateral axis by the
+    hip's built-in abduction) brought under the hips: on each leg below a mirrored joint at the root,
+    the joints above the first pitch joint that are no pitch joints (hip roll, yaw) get their zeros
+    moved (each in turn, by the angle that turns that pitch axis toward the lateral axis about its
+    own axis, until it lies on it) so that the legs' pitch joints all turn about the lateral axis."""
+    from .plane import lateral_axis
+    from .sides import mirror_of
+
+    lateral, _ = lateral_axis(robot, zero_pose(robot, root, root_pose))
+    if lateral is None:
+        return
+    children: dict[str, list] = {}
+    for j in robot.joints:
+        children.setdefault(j.parent, []).append(j)
+    moving = ("revolute", "continuous")
+
+    def world_axis(j, poses) -> np.ndarray:
+        return poses[j.child][:3, :3] @ _axis(j)
+
+    def path_to_pitch(link: str, poses, above: list):
+        """(joints above, the first pitch joint) on the way down from ``link``, or None."""
+        for j in children.get(link, []):
+            if j.type in moving and abs(world_axis(j, poses) @ lateral) >= _PITCH_NEAR:
+                return above, j
+            found = path_to_pitch(j.child, poses, above + ([j] if j.type in moving else []))
+            if found is not None:
+                return found
+        return None
+
+    tops = {j.name: j for j in children.get(root, []) if j.type in moving}
+    moved: dict[str, float] = {}
+    for name, t in tops.items():
+        poses = zero_pose(robot, root, root_pose)
+        if mirror_of(name, set(tops)) is None or abs(world_axis(t, poses) @ lateral) >= _PITCH_NEAR:
+            continue
+        found = path_to_pitch(t.child, poses, [t])
+        if found is None:
+            continue
+        above, p = found
+        for _ in range(200):
+            poses = zero_pose(robot, root, root_pose)
+            ap = world_axis(p, poses)
+            target = np.sign(ap @ lateral) * lateral
+            if np.linalg.norm(ap - target) < 1e-13:
+                break
+            for j in above:
+                poses = zero_pose(robot, root, root_pose)
+                at, ap = world_axis(j, poses), world_axis(p, poses)
+                u, w = ap - (ap @ at) * at, target - (target @ at) * at
+                if np.linalg.norm(u) < 1e-9 or np.linalg.norm(w) < 1e-9:
+                    continue
+                angle = math.atan2(at @ np.cross(u, w), u @ w)
+                _turn_joint_zero(j, angle)
+                moved[j.name] = moved.get(j.name, 0.0) + angle
+    moved = {n: a for n, a in moved.items() if abs(a) > 1e-12}
+    if moved:
+        notes.append(
+            "legs splayed in the zero pose (pitch axes off the lateral axis): the zero of "
+            + ", ".join(f"'{n}' moved by {a:+.4f} rad" for n, a in moved.items())
+            + " (the file's angle = this one + that), so that the legs' pitch joints turn about the lateral axis"
+        )
 
 
 def zero_pose(robot, root: str, root_pose: np.ndarray | None = None) -> dict[str, np.ndarray]:
@@ -906,7 +981,11 @@ def _canonical(robot, poses, T) -> None:
     Q = {}
     for name, P in poses.items():
         Rw = T @ P[:3, :3]
-        Q[name] = Rw if _is_pitch(Rw) else np.eye(3)
+        if _is_pitch(Rw):  # exactly a pitch: rounding left in the file's rotations would grow in a re-rooted chain
+            a = math.atan2(Rw[0, 2], Rw[0, 0])
+            Q[name] = np.array([[math.cos(a), 0.0, math.sin(a)], [0.0, 1.0, 0.0], [-math.sin(a), 0.0, math.cos(a)]])
+        else:
+            Q[name] = np.eye(3)
     for j in robot.joints:
         o = np.eye(4)
         qp = Q[j.parent]
@@ -1075,6 +1154,7 @@ def read_urdf(source: str, is_text: bool = False) -> Reading:
     root, root_pose, removed = _strip_base(robot, root, notes, lambda j: _actuated(facts, j.name))
     mimic, passive, efforts = _joint_facts(robot, facts, notes)
     _hang_legs_drawn_up(robot, root, root_pose, notes)
+    _square_splayed_legs(robot, root, root_pose, notes)
     poses = zero_pose(robot, root, root_pose)
     efforts = _geared_efforts(robot, facts, efforts, poses, notes)
     spheres = _sphere_points(robot)

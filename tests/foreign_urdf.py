@@ -262,7 +262,13 @@ def drake_kneed_compass(mH: float = 10.0, m: float = 2.5, l: float = 0.5) -> str
 
 
 def humanoid(
-    facing: str = "+x", fingers: int = 5, imu: bool = True, waist: bool = False, sphere_feet: bool = False, ground_frame: bool = False
+    facing: str = "+x",
+    fingers: int = 5,
+    imu: bool = True,
+    waist: bool = False,
+    sphere_feet: bool = False,
+    ground_frame: bool = False,
+    splay: float = 0.0,
 ) -> str:
     """A small 3D humanoid as robot toolchains write it: a pelvis root, legs of hip yaw, roll, pitch,
     knee (stop at 0, bending back), ankle pitch and roll, box feet reaching further ahead of the
@@ -272,7 +278,9 @@ def humanoid(
     axis is x: drawn in the y-z plane). ``waist``: both legs hang from a hip body on a waist yaw
     joint (Hubo); ``sphere_feet``: each foot is four zero-radius collision spheres at its corners
     (Atlas, G1) instead of a box; ``ground_frame``: the pelvis's frame at the ground, 0.92 m below
-    its hips (as onshape-to-robot writes a base: Berkeley Humanoid Lite)."""
+    its hips (as onshape-to-robot writes a base: Berkeley Humanoid Lite); ``splay`` [rad]: each leg
+    hangs from its hip turned outward by this angle about the forward axis in the zero pose (Digit),
+    so that its pitch axes are tilted off the lateral axis (facing +x only)."""
     up = 0.92 if ground_frame else 0.0  # [m] the pelvis's frame this far below where it is otherwise
     turn = {"+x": (1, 0, 0, 1), "-x": (-1, 0, 0, -1), "+y": (0, -1, 1, 0)}[facing]  # (forward, lateral) in the file's x-y
 
@@ -294,9 +302,9 @@ def humanoid(
             f'<inertia ixx="{inertia!r}" ixy="0" ixz="0" iyy="{inertia!r}" iyz="0" izz="{inertia!r}"/></inertial>{geo}</link>\n'
         )
 
-    def joint(name, kind, parent, child, xyz, axis, lower, upper):
+    def joint(name, kind, parent, child, xyz, axis, lower, upper, rpy="0 0 0"):
         return (
-            f'  <joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/><origin xyz="{xyz}"/>'
+            f'  <joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/><origin xyz="{xyz}" rpy="{rpy}"/>'
             f'<axis xyz="{axis}"/><limit lower="{lower!r}" upper="{upper!r}" effort="80" velocity="10"/></joint>\n'
         )
 
@@ -321,6 +329,7 @@ def humanoid(
             ax("yaw"),
             -0.5,
             0.5,
+            rpy=f"{-sign * splay!r} 0 0" if facing == "+x" else "0 0 0",
         )
         s += link(f"{hip}_roll_link", 0.5) + joint(
             f"{hip}_roll", "revolute", f"{hip}_yaw_link", f"{hip}_roll_link", "0 0 0", ax("roll"), -0.4, 0.4

@@ -24,7 +24,9 @@ from foreign_urdf import (
 
 from pinbiped import Biped
 from pinbiped.cli import main
+from pinbiped.init_spec import guess_spec
 from pinbiped.poincare import find_fixed_point
+from pinbiped.spec import parse_spec
 from pinbiped.urdf_read import read_urdf, urdf_xml, zero_pose
 
 DRAKE_PERIOD = 0.734460621336  # [s] Drake's CompassGait limit cycle at slope 0.0525 (m = 5, mH = 10, l = 1, a = b = 0.5)
@@ -113,12 +115,21 @@ def test_an_eight_spoke_wheel_walks(tmp_path, capsys):
 
 @pytest.mark.parametrize(
     "facing, style",
-    [("+x", {}), ("-x", {}), ("+y", {}), ("+x", {"waist": True}), ("-x", {"sphere_feet": True}), ("+x", {"ground_frame": True})],
+    [
+        ("+x", {}),
+        ("-x", {}),
+        ("+y", {}),
+        ("+x", {"waist": True}),
+        ("-x", {"sphere_feet": True}),
+        ("+x", {"ground_frame": True}),
+        ("+x", {"splay": 0.3}),
+    ],
 )
 def test_the_walking_plane_and_forward_come_from_the_legs(tmp_path, facing, style):
     """Drawn facing +x, -x or +y; both legs under a waist joint (Hubo); feet as four sole spheres
     (Atlas, G1); the root's frame at the ground, below its hips (Berkeley Humanoid Lite: the legs
-    part at the hips, not at the root's origin)."""
+    part at the hips, not at the root's origin); legs splayed 0.3 rad outward in the zero pose
+    (Digit: the hip roll's zero moved by 0.3 rad brings the pitch axes onto the lateral axis)."""
     urdf = tmp_path / "h.urdf"
     urdf.write_text(humanoid(facing, **style))
     r = read_urdf(str(urdf))
@@ -130,16 +141,17 @@ def test_the_walking_plane_and_forward_come_from_the_legs(tmp_path, facing, styl
     # the feet are the box soles, not the IMU frames below them, heel to toe 0.22 m long
     assert r.feet == ("left_foot_sole", "right_foot_sole")
     assert r.soles["left_foot_sole"] == pytest.approx((-0.11, 0.11), abs=1e-9)
+    if style.get("splay"):  # each hip roll's zero moved by the splay: the legs hang under the hips, pitch axes along y
+        assert any("'left_hip_roll' moved by +0.3000 rad, 'right_hip_roll' moved by -0.3000 rad" in n for n in r.notes)
+        poses = zero_pose(r.urdf.robot, r.root)
+        assert poses["left_foot"][:3, 3] - poses["left_thigh"][:3, 3] == pytest.approx([0, 0, -0.8], abs=1e-12)
+        assert Biped.from_urdf(urdf, spec=parse_spec(guess_spec(urdf))).nq == 7
     if style.get("ground_frame"):  # the fall guard watches the pelvis's centre of mass, not its frame at the ground
-        from pinbiped.init_spec import guess_spec
-
         guard = guess_spec(urdf)["guard"]
         assert guard["fall_frame"] == "pelvis_com" and 0.4 < guard["fall_height"] < 0.6
 
 
 def test_init_keeps_the_legs_pitch_joints_and_locks_the_rest(tmp_path):
-    from pinbiped.init_spec import guess_spec
-
     urdf = tmp_path / "h.urdf"
     urdf.write_text(humanoid("+y"))
     spec = guess_spec(urdf)
@@ -149,7 +161,7 @@ def test_init_keeps_the_legs_pitch_joints_and_locks_the_rest(tmp_path):
     assert spec["reduction"]["left_elbow"] == 0.0 and spec["reduction"]["left_finger_0_joint"] == 0.0
     assert spec["contacts"] == ["left_foot_sole", "right_foot_sole"] and spec["ankle_actuated"]
     assert spec["soles"]["left_foot_sole"] == pytest.approx([-0.11, 0.11])
-    b = Biped.from_urdf(urdf, spec=__import__("pinbiped.spec", fromlist=["parse_spec"]).parse_spec(spec))
+    b = Biped.from_urdf(urdf, spec=parse_spec(spec))
     assert b.nq == 7  # the contact's ankle, then hip, knee and ankle pitch of both legs
     assert b.spec.soles["right_foot_sole"] == pytest.approx((-0.11, 0.11))
 
