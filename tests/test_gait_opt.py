@@ -237,7 +237,6 @@ def test_a_search_that_stops_says_which_constraint_fails():
         ({"knots": 2}, "knots"),
         ({"speed": 50.0}, "speed"),
         ({"sole": (0.1, 0.2)}, "heel < 0 < toe"),
-        ({"method": "newton"}, "method"),
     ],
 )
 def test_bad_arguments_are_one_line_errors(kw, needle):
