@@ -12,6 +12,7 @@ import contextlib
 import enum
 import hashlib
 import importlib
+import io
 import itertools
 import json
 import os
@@ -326,9 +327,12 @@ def _run_local(spec, out, todo, workers, bar):
                     write_part(out, spec, j, fut.result())
                     bar.update(len(cj))
     except BaseException:  # Ctrl-C or a failure: stop the workers now, not after their chunks
-        for proc in list(pool._processes.values()):  # no public way before Python 3.14's terminate_workers
-            proc.terminate()
-        pool.shutdown(wait=True, cancel_futures=True)
+        # the pool's queue feeder may still be writing to the stopped workers: what it prints about the
+        # closed pipe (a traceback ending "ValueError: write to closed file") is not the sweep's to show
+        with contextlib.redirect_stderr(io.StringIO()):
+            for proc in list(pool._processes.values()):  # no public way before Python 3.14's terminate_workers
+                proc.terminate()
+            pool.shutdown(wait=True, cancel_futures=True)
         raise
     pool.shutdown(wait=True)
 
