@@ -75,23 +75,31 @@ def shape_points(geom, pose: np.ndarray, urdf_path: str | None = None, rods: boo
     return [R @ c + p for c in local]
 
 
-def link_points(link, pose: np.ndarray, urdf_path: str | None = None) -> list[np.ndarray]:
-    """World points of a link's collision shapes (its visuals when none of its collision shapes
-    gives points: a collision mesh whose file is missing; a visual cylinder is a rod, its ends)."""
-    out = []
+def _sourced_points(link, pose: np.ndarray, urdf_path: str | None) -> tuple[list[np.ndarray], list]:
+    """(world points, the geometries that gave them) of a link: its collision shapes', else (none
+    giving points: a collision mesh whose file is missing) its visuals', a visual cylinder a rod."""
     for shapes, rods in ((link.collisions, False), (link.visuals, True)):
+        out, used = [], []
         for s in shapes:
-            if s.geometry is not None:
-                out += shape_points(s.geometry, pose @ _origin(s.origin), urdf_path, rods)
+            got = [] if s.geometry is None else shape_points(s.geometry, pose @ _origin(s.origin), urdf_path, rods)
+            if got:
+                out += got
+                used.append(s.geometry)
         if out:
-            break
-    return out
+            return out, used
+    return [], []
 
 
-def _drawn_by_meshes(link) -> bool:
+def link_points(link, pose: np.ndarray, urdf_path: str | None = None) -> list[np.ndarray]:
+    """World points of a link's collision shapes (``_sourced_points``: its visuals when none of its
+    collision shapes gives points)."""
+    return _sourced_points(link, pose, urdf_path)[0]
+
+
+def _drawn_by_meshes(link, pose: np.ndarray, urdf_path: str | None) -> bool:
     """Whether the shapes that give a link's points (``link_points``) are all meshes."""
-    shapes = [s.geometry for s in (link.collisions or link.visuals) if s.geometry is not None]
-    return bool(shapes) and all(g.mesh is not None for g in shapes)
+    used = _sourced_points(link, pose, urdf_path)[1]
+    return bool(used) and all(g.mesh is not None for g in used)
 
 
 def _spread(points, below: float) -> float:
@@ -164,7 +172,7 @@ def find_feet(robot, root: str, poses: dict[str, np.ndarray], T: np.ndarray, urd
     if not any(j.type != "fixed" for j in robot.joints):
         return []
     pts = sorted(((n, T @ p) for n, p in _points(robot, poses, urdf_path)), key=lambda t: t[1][2])
-    meshed = {lk.name for lk in robot.links if _drawn_by_meshes(lk)}
+    meshed = {lk.name for lk in robot.links if _drawn_by_meshes(lk, poses[lk.name], urdf_path)}
     height = pts[-1][1][2] - pts[0][1][2]
     first = pts[0][0]
     chain1 = _ancestry(robot, first)
@@ -203,8 +211,8 @@ def find_feet(robot, root: str, poses: dict[str, np.ndarray], T: np.ndarray, urd
         z0 = min(p[2] for _, p in leg)
         touching = [(n, p) for n, p in leg if p[2] <= z0 + _LOW]
         link = _body(robot, min(touching, key=lambda t: t[1][2])[0])
-        if all(n in meshed for n, _ in touching):  # a mesh's hull: its bottom must be flat to be a sole
-            touching = [(n, p) for n, p in touching if p[2] <= z0 + _FLAT] if _spread(touching, z0 + _FLAT) < _SOLE else touching
+        if all(n in meshed for n, _ in touching) and _spread(touching, z0 + _FLAT) < _SOLE:
+            touching = [(n, p) for n, p in touching if p[2] <= z0 + _FLAT]  # a round mesh bottom (a ball foot): a point
         xs = np.array([p[0] for _, p in touching])
         mid = np.mean([p for _, p in touching], axis=0)
         heel, toe = float(xs.min()), float(xs.max())

@@ -607,14 +607,18 @@ def _hang_legs_drawn_up(robot, root: str, root_pose, notes: list[str]) -> None:
     )
 
 
+def _about_axis(j, angle: float) -> np.ndarray:
+    """The 3x3 rotation by ``angle`` [rad] about joint ``j``'s axis (in its own frame)."""
+    import pinocchio as pin
+
+    return pin.AngleAxis(angle, _axis(j)).matrix()
+
+
 def _turn_joint_zero(j, angle: float) -> None:
     """Joint ``j``'s zero moved by ``angle`` about its axis (its origin turned; limits moved with it):
     the file's angle = the new angle + ``angle``."""
-    axis = _axis(j)
-    c, s_ = math.cos(angle), math.sin(angle)
-    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
     turn = np.eye(4)
-    turn[:3, :3] = np.eye(3) + s_ * K + (1 - c) * K @ K
+    turn[:3, :3] = _about_axis(j, angle)
     j.origin = _origin(j.origin) @ turn
     if j.limit is not None:
         if j.limit.lower is not None:
@@ -630,62 +634,84 @@ def _square_splayed_legs(robot, root: str, root_pose, notes: list[str]) -> None:
     """Legs splayed in the zero pose (Digit's: their pitch axes tilted off the lateral axis by the
     hip's built-in abduction) brought under the hips: on each leg below a mirrored joint at the root,
     the joints above the first pitch joint that are no pitch joints (hip roll, yaw) get their zeros
-    moved (each in turn, by the angle that turns that pitch axis toward the lateral axis about its
-    own axis, until it lies on it) so that the legs' pitch joints all turn about the lateral axis."""
+    moved by the angles (least squares) that put that pitch axis on the lateral axis, so that the
+    legs' pitch joints all turn about it. A tilt under 1e-10 is left to ``_canonical``'s rounding."""
     from .plane import lateral_axis
     from .sides import mirror_of
 
-    lateral, _ = lateral_axis(robot, zero_pose(robot, root, root_pose))
+    poses = zero_pose(robot, root, root_pose)
+    lateral, _ = lateral_axis(robot, poses)
     if lateral is None:
         return
     children: dict[str, list] = {}
     for j in robot.joints:
         children.setdefault(j.parent, []).append(j)
+    parent = {j.child: j for j in robot.joints}
     moving = ("revolute", "continuous")
 
-    def world_axis(j, poses) -> np.ndarray:
+    def world_axis(j) -> np.ndarray:
         return poses[j.child][:3, :3] @ _axis(j)
 
-    def path_to_pitch(link: str, poses, above: list):
+    def first_pitch(link: str, above: list):
         """(joints above, the first pitch joint) on the way down from ``link``, or None."""
         for j in children.get(link, []):
-            if j.type in moving and abs(world_axis(j, poses) @ lateral) >= _PITCH_NEAR:
+            if j.type in moving and abs(world_axis(j) @ lateral) >= _PITCH_NEAR:
                 return above, j
-            found = path_to_pitch(j.child, poses, above + ([j] if j.type in moving else []))
+            found = first_pitch(j.child, above + ([j] if j.type in moving else []))
             if found is not None:
                 return found
         return None
 
+    def path_to(j) -> list:
+        """The joints from the root down to ``j``, ``j`` included."""
+        out = [j]
+        while out[-1].parent in parent:
+            out.append(parent[out[-1].parent])
+        return out[::-1]
+
+    def lowest(link: str) -> float:
+        return min([poses[link][2, 3], *(lowest(j.child) for j in children.get(link, []))])
+
     tops = {j.name: j for j in children.get(root, []) if j.type in moving}
-    moved: dict[str, float] = {}
+    tops = {n: t for n, t in tops.items() if mirror_of(n, set(tops)) is not None}
+    if not tops:
+        return
+    reach = {n: lowest(t.child) for n, t in tops.items()}
+    floor = min(reach.values())  # the legs: the mirrored chains at the root that reach lowest (not the arms)
+    moves: list[tuple] = []
     for name, t in tops.items():
-        poses = zero_pose(robot, root, root_pose)
-        if mirror_of(name, set(tops)) is None or abs(world_axis(t, poses) @ lateral) >= _PITCH_NEAR:
+        if reach[name] > floor + 1e-6 or abs(world_axis(t) @ lateral) >= _PITCH_NEAR:
             continue
-        found = path_to_pitch(t.child, poses, [t])
+        found = first_pitch(t.child, [t])
         if found is None:
             continue
         above, p = found
-        for _ in range(200):
-            poses = zero_pose(robot, root, root_pose)
-            ap = world_axis(p, poses)
-            target = np.sign(ap @ lateral) * lateral
-            if np.linalg.norm(ap - target) < 1e-13:
-                break
-            for j in above:
-                poses = zero_pose(robot, root, root_pose)
-                at, ap = world_axis(j, poses), world_axis(p, poses)
-                u, w = ap - (ap @ at) * at, target - (target @ at) * at
-                if np.linalg.norm(u) < 1e-9 or np.linalg.norm(w) < 1e-9:
-                    continue
-                angle = math.atan2(at @ np.cross(u, w), u @ w)
-                _turn_joint_zero(j, angle)
-                moved[j.name] = moved.get(j.name, 0.0) + angle
-    moved = {n: a for n, a in moved.items() if abs(a) > 1e-12}
-    if moved:
+        target = np.sign(world_axis(p) @ lateral) * lateral
+        if np.linalg.norm(world_axis(p) - target) < 1e-10:
+            continue
+        chain = path_to(p)
+        R0 = np.eye(3) if root_pose is None else np.asarray(root_pose, dtype=float)[:3, :3]
+
+        def tilt(x, chain=chain, above=above, p=p, target=target, R0=R0):
+            R, turns = R0, dict(zip((j.name for j in above), x))
+            for j in chain:
+                R = R @ _origin(j.origin)[:3, :3]
+                if j.name in turns:
+                    R = R @ _about_axis(j, turns[j.name])
+            return R @ _axis(p) - target
+
+        from scipy.optimize import least_squares
+
+        sol = least_squares(tilt, np.zeros(len(above)), xtol=1e-15, ftol=1e-15, gtol=1e-15)
+        if np.linalg.norm(tilt(sol.x)) < 1e-9:  # else these joints cannot bring that axis onto the lateral one
+            moves += [(j, float(a)) for j, a in zip(above, sol.x) if abs(a) > 1e-12]
+    for j, angle in moves:
+        _turn_joint_zero(j, angle)
+    shown = [(j, a) for j, a in moves if abs(a) >= 1e-4]  # below that, a file's rounding squared: not worth a line
+    if shown:
         notes.append(
             "legs splayed in the zero pose (pitch axes off the lateral axis): the zero of "
-            + ", ".join(f"'{n}' moved by {a:+.4f} rad" for n, a in moved.items())
+            + ", ".join(f"'{j.name}' moved by {a:+.4f} rad" for j, a in shown)
             + " (the file's angle = this one + that), so that the legs' pitch joints turn about the lateral axis"
         )
 

@@ -311,14 +311,15 @@ def lock_passive_joints(urdf: str, spec: dict) -> tuple[dict, list[str]]:
     from .init_spec import _neutral, guess_spec
     from .urdf_read import read_urdf
 
-    joints = {j.name: j for j in read_urdf(urdf).urdf.robot.joints if j.type != "fixed"}
+    reading = read_urdf(urdf)
+    joints = {j.name: j for j in reading.urdf.robot.joints if j.type != "fixed"}
     reduction = spec.get("reduction", {})
     keep = set(spec.get("actuated", [])) | set(spec.get("lockable", {}))
     locked = [n for n in joints if n not in reduction and n not in keep]
     if not locked:
         return spec, []
     lock = {**reduction, **{n: _neutral(joints[n]) for n in locked}}
-    lock = {**lock, **standing_locks(urdf, spec, lock, locked)}
+    lock = {**lock, **standing_locks(reading, spec, lock, locked)}
     fresh = guess_spec(urdf, lock=lock)
     out = {**spec, "reduction": fresh.get("reduction", lock), "initial": {k: v for k, v in spec["initial"].items() if k != "x0"}}
     out.pop("view", None)
@@ -327,22 +328,21 @@ def lock_passive_joints(urdf: str, spec: dict) -> tuple[dict, list[str]]:
     return out, locked
 
 
-def standing_locks(urdf: str, spec: dict, lock: dict[str, float], passive: list[str], reach: float = 0.2) -> dict[str, float]:
+def standing_locks(reading, spec: dict, lock: dict[str, float], passive: list[str], reach: float = 0.2) -> dict[str, float]:
     """Angles [rad] for the ``passive`` joints to be locked at, where their neutral angles (``lock``)
     leave a foot more than ``reach`` leg lengths ahead of or behind its hip with every other joint at
     its neutral, in-limit angle: those of each such leg's passive joints that put the foot under the
     hip, nearest their neutral ones, within their limits (Cassie's tarsus, which a closed linkage the
     URDF cannot state holds near 1.4 rad, at 0 sweeps the foot half a metre back). {} when no foot
-    is that far out."""
+    is that far out. ``reading``: the URDF read (``urdf_read.read_urdf``)."""
     import pinocchio as pin
     from scipy.optimize import least_squares
 
     from .init_spec import _neutral
-    from .urdf_read import build_model, read_urdf, urdf_xml
+    from .urdf_read import build_model, urdf_xml
 
-    reading = read_urdf(urdf)
     robot = reading.urdf.robot
-    model = build_model(urdf_xml(reading.urdf), urdf)
+    model = build_model(urdf_xml(reading.urdf), robot.name)
     data = model.createData()
     joints = {j.name: j for j in robot.joints if j.type != "fixed"}
     base = {n: lock.get(n, _neutral(j)) for n, j in joints.items()}

@@ -495,21 +495,23 @@ def cassie() -> str:
         )
 
     s = '<?xml version="1.0"?>\n<robot name="cassie_like">\n' + link("pelvis", 10.3, "0.05 0 0.05", (0.09, 0.09, 0.08))
+    # (link, mass, centre of mass, inertia; joint to it, its origin, axis, limits, effort), from the pelvis down
+    chain = (
+        ("pelvis_abduction", 1.5, "0 0 -0.05", (0.002, 0.002, 0.002), "hip_abduction", "1 0 0", -0.26, 0.39, 4.5),
+        ("pelvis_rotation", 1.0, "0 0 -0.03", (0.002, 0.002, 0.002), "hip_rotation", "0 0 1", -0.39, 0.39, 4.5),
+        ("thigh", 5.5, "0 0 -0.06", (0.02, 0.03, 0.01), "hip_flexion", "0 1 0", -0.87, 1.40, 12.2),
+        ("knee", 0.8, "0 0 -0.03", (0.001, 0.001, 0.001), "knee_joint", "0 1 0", -2.86, -0.65, 12.2),
+        ("shin", 0.58, "0 0 -0.2", (0.004, 0.004, 0.0005), "knee_to_shin", "0 1 0", -100.0, 100.0, 0.0),
+        ("tarsus", 0.78, "0 0 -0.2", (0.007, 0.007, 0.0005), "ankle_joint", "0 1 0", -100.0, 100.0, 0.0),
+        ("toe", 0.15, "0.01 0 -0.01", (0.0003, 0.00045, 0.00017), "toe_joint", "0 1 0", -2.44, -0.52, 0.9),
+    )
+    drops = ("-0.05", "-0.07", "-0.03", "-0.12", "-0.06", "-0.43", "-0.41")  # [m] each joint below the one above
     for side, y in (("left", 0.135), ("right", -0.135)):
-        s += link(f"{side}_pelvis_abduction", 1.5, "0 0 -0.05", (0.002, 0.002, 0.002))
-        s += joint(f"hip_abduction_{side}", "pelvis", f"{side}_pelvis_abduction", f"0.02 {y!r} -0.05", "1 0 0", -0.26, 0.39, 4.5)
-        s += link(f"{side}_pelvis_rotation", 1.0, "0 0 -0.03", (0.002, 0.002, 0.002))
-        s += joint(f"hip_rotation_{side}", f"{side}_pelvis_abduction", f"{side}_pelvis_rotation", "0 0 -0.07", "0 0 1", -0.39, 0.39, 4.5)
-        s += link(f"{side}_thigh", 5.5, "0 0 -0.06", (0.02, 0.03, 0.01))
-        s += joint(f"hip_flexion_{side}", f"{side}_pelvis_rotation", f"{side}_thigh", "0 0 -0.03", "0 1 0", -0.87, 1.40, 12.2)
-        s += link(f"{side}_knee", 0.8, "0 0 -0.03", (0.001, 0.001, 0.001))
-        s += joint(f"knee_joint_{side}", f"{side}_thigh", f"{side}_knee", "0 0 -0.12", "0 1 0", -2.86, -0.65, 12.2)
-        s += link(f"{side}_shin", 0.58, "0 0 -0.2", (0.004, 0.004, 0.0005))
-        s += joint(f"knee_to_shin_{side}", f"{side}_knee", f"{side}_shin", "0 0 -0.06", "0 1 0", -100.0, 100.0, 0.0)
-        s += link(f"{side}_tarsus", 0.78, "0 0 -0.2", (0.007, 0.007, 0.0005))
-        s += joint(f"ankle_joint_{side}", f"{side}_shin", f"{side}_tarsus", "0 0 -0.43", "0 1 0", -100.0, 100.0, 0.0)
-        s += link(f"{side}_toe", 0.15, "0.01 0 -0.01", (0.0003, 0.00045, 0.00017))
-        s += joint(f"toe_joint_{side}", f"{side}_tarsus", f"{side}_toe", "0 0 -0.41", "0 1 0", -2.44, -0.52, 0.9)
+        parent = "pelvis"
+        for (name, mass, com, inertia, jname, axis, lo, hi, effort), dz in zip(chain, drops):
+            xyz = f"0.02 {y!r} {dz}" if parent == "pelvis" else f"0 0 {dz}"
+            s += link(f"{side}_{name}", mass, com, inertia) + joint(f"{jname}_{side}", parent, f"{side}_{name}", xyz, axis, lo, hi, effort)
+            parent = f"{side}_{name}"
         gears = (("hip_abduction", 25), ("hip_rotation", 25), ("hip_flexion", 16), ("knee_joint", 16), ("toe_joint", 50))
         s += "".join(transmission(f"{j}_{side}", r) for j, r in gears)
     return s + "</robot>\n"
