@@ -16,6 +16,7 @@ import os
 import warnings
 import weakref
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 
@@ -68,6 +69,13 @@ def _installed_core():
                 sys.modules["pinbiped._core"] = module
                 return module
     return None
+
+
+@cache
+def _cores() -> int:
+    """Threads a batch is spread over: the machine's cores, read once (``os.cpu_count`` costs
+    tens of microseconds, and an ILC trial asks for it)."""
+    return os.cpu_count() or 1
 
 
 def available() -> bool:
@@ -134,7 +142,7 @@ def compiled_walk(biped, controller, X, contact, steps: int, t_max: float, optio
             raise PinbipedError(f"SimOptions(engine='compiled') cannot run this walk: {why}")
         return None
     core = extension()
-    threads = min(os.cpu_count() or 1, X.shape[1])
+    threads = min(_cores(), X.shape[1])
     out = core.walk(
         _robot(biped),
         _tableau(options.method),
@@ -150,7 +158,8 @@ def compiled_walk(biped, controller, X, contact, steps: int, t_max: float, optio
         int(steps),
         int(threads),
     )
-    trs = [_trajectory(biped, options, steps, t_max, r) for r in out]
+    urdf = str(Path(biped.urdf_path).resolve())
+    trs = [_trajectory(biped, options, steps, t_max, r, urdf) for r in out]
     if controller is not None:  # the compiled law kept its own memory; the controller hears of each touchdown too
         for b, tr in enumerate(trs):
             for event in tr.events:
@@ -225,7 +234,7 @@ def plant_rollout(model, X0: np.ndarray, tables: list[np.ndarray], K: np.ndarray
     core = extension()
     if core is None:
         return None
-    threads = min(os.cpu_count() or 1, X0.shape[1])
+    threads = min(_cores(), X0.shape[1])
     return core.plant_rollout(
         model, np.asarray(X0, dtype=float), [np.asarray(t, dtype=float) for t in tables], K, t1, int(sub), single, threads
     )
@@ -260,38 +269,21 @@ def _reason(biped, steps, t_max, why: int, a: float, b: float, c: float, law_why
     return f"no touchdown within {g.max_step_time} s of step {int(a)}"
 
 
-def _trajectory(biped, options, steps, t_max, r) -> Trajectory:
+def _trajectory(biped, options, steps, t_max, r, urdf: str) -> Trajectory:
+    """The record of one compiled walk: its samples' columns and its events, each event's arrays
+    rows of the batch-wide blocks (views, sliced once per walk, not per event); ``urdf``: the
+    URDF's absolute path, resolved once per batch."""
     S, E, status, why, a, b, c, law_why, _ = r
     n = biped.nq
     S = np.asarray(S).reshape(3 * n + 4, -1).T  # (eigenpy gives a one-column matrix as a vector)
     E = np.asarray(E).reshape(8 * n + 10, -1).T
-    events = []
-    for e in E:
-        k = 4
-        parts = []
-        for w in (n, n, n, n, 2 * n, 2 * n, 2):
-            parts.append(e[k : k + w].copy())
-            k += w
-        q_pre, v_pre, q_post, v_post, x_pre, x_post, impulse = parts
-        events.append(
-            Event(
-                t=float(e[0]),
-                step=int(e[1]),
-                contact_pre=int(e[2]),
-                contact_post=int(e[3]),
-                q_pre=q_pre,
-                v_pre=v_pre,
-                q_post=q_post,
-                v_post=v_post,
-                x_pre=x_pre,
-                x_post=x_post,
-                impulse=impulse,
-                energy_lost=float(e[k]),
-                liftoff_velocity=float(e[k + 1]),
-                step_length=float(e[k + 2]),
-                stance_x=float(e[k + 3]),
-            )
-        )
+    edges = np.cumsum((4, n, n, n, n, 2 * n, 2 * n, 2))
+    blocks = [E[:, lo:hi] for lo, hi in zip(edges[:-1], edges[1:])]
+    k = int(edges[-1])
+    head, tail = E[:, :4].tolist(), E[:, k : k + 4].tolist()
+    events = tuple(
+        Event(h[0], int(h[1]), int(h[2]), int(h[3]), *(blk[i] for blk in blocks), *x) for i, (h, x) in enumerate(zip(head, tail))
+    )
     return Trajectory(
         biped,
         biped.slope,
@@ -302,8 +294,9 @@ def _trajectory(biped, options, steps, t_max, r) -> Trajectory:
         S[:, 1 + 3 * n].astype(int),
         S[:, 2 + 3 * n].astype(int),
         S[:, 3 + 3 * n].copy(),
-        tuple(events),
+        events,
         _STATUS[status],
         _reason(biped, steps, t_max, why, a, b, c, law_why),
         {**options.as_meta(), "urdf": biped.urdf_path},
+        urdf=urdf,
     )

@@ -184,7 +184,7 @@ double dynamics_seconds(const pinocchio::Model &model, const VectorXd &q, const 
   for (int i = 0; i < calls; ++i) {
     qq[0] = q[0] + 1e-9 * (i % 7);  // a fresh configuration each time
     if (aba)
-      a = pinocchio::aba(model, data, qq, v, tau);
+      a = pinocchio::aba(model, data, CRef(qq), CRef(v), CRef(tau));
     else
       forward_dynamics(model, data, qq, v, tau, a);
     sink += a[0];

@@ -69,12 +69,13 @@ class VPDWLaw : public Law {
     const Contact &cm = r.contacts[c];
     pinocchio::Data &d = w.data[c];
     const int n = static_cast<int>(q.size());
-    pinocchio::computeMinverse(cm.model, d, q);
+    const VectorXd zero = VectorXd::Zero(n);
+    // ABA in the world convention, then M^-1 from its passes (both instantiated in libpinocchio)
+    const VectorXd Minv_h = -pinocchio::aba(cm.model, d, CRef(q), CRef(v), CRef(zero), pinocchio::Convention::WORLD);
+    pinocchio::computeMinverse(cm.model, d);
     MatrixXd Minv = d.Minv;
     Minv.triangularView<Eigen::StrictlyLower>() = Minv.transpose().triangularView<Eigen::StrictlyLower>();
-    const VectorXd zero = VectorXd::Zero(n);
-    const VectorXd Minv_h = -pinocchio::aba(cm.model, d, q, v, zero);
-    pinocchio::centerOfMass(cm.model, d, q, v);
+    pinocchio::centerOfMass(cm.model, d, CRef(q), CRef(v));
     const double xg = d.com[0][0], dxg = d.vcom[0][0];
     const MatrixXd &Bc = B[c];
     const VectorXd &ch = cH[c];
@@ -92,7 +93,7 @@ class VPDWLaw : public Law {
     const double slope = Mg * std::tan(p.phi);
     double power = slope * dxg;
     if (p.zeta > 0) {
-      const double E = pinocchio::computeKineticEnergy(cm.model, d, q, v) + pinocchio::computePotentialEnergy(cm.model, d, q);
+      const double E = pinocchio::computeKineticEnergy(cm.model, d, CRef(q), CRef(v)) + pinocchio::computePotentialEnergy(cm.model, d, CRef(q));
       power -= p.zeta * (E - (p.E0 + slope * xg));
     }
     const double rate1 = v.dot(Bc.col(0)), rateH = v.dot(Bc.col(1));

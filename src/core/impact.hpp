@@ -28,10 +28,10 @@ inline ImpactOut impact(const Robot &r, Work &w, int c, int c_new, const VectorX
   VectorXd qe(n), ve(n);
   qe << 0.0, 0.0, q;
   ve << 0.0, 0.0, v;
-  pinocchio::crba(model, data, qe);
+  pinocchio::crba(model, data, CRef(qe));
   MatrixXd M = data.M;
   M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
-  pinocchio::computeJointJacobians(model, data, qe);
+  pinocchio::computeJointJacobians(model, data, CRef(qe));
   pinocchio::updateFramePlacements(model, data);
   const auto fid = static_cast<pinocchio::FrameIndex>(cm.ext_frame[c_new]);
   pinocchio::Data::Matrix6x J6 = pinocchio::Data::Matrix6x::Zero(6, n);

@@ -17,6 +17,10 @@ namespace pbc {
 
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
+// The argument type of libpinocchio's explicit instantiations (PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION):
+// an algorithm called with it links to the library's compiled copy instead of being re-instantiated
+// here (bench_install.py: the compile went from minutes to seconds).
+using CRef = Eigen::Ref<const VectorXd>;
 
 // Scratch vectors of the point maps (one per thread: the hot loop allocates nothing).
 struct PointWork {
