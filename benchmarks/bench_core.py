@@ -3,16 +3,20 @@
 - single: passive compass, 100 steps from near the limit cycle, at equal accuracy (largest error of
   any post-impact state against a tight reference, rtol = atol = 1e-13); target >= 30x (Drake is
   not installed here: the Python engine is the comparison).
-- batched: 1024 robots, 20 steps each, compiled (threads across robots) vs the Python engine's
-  batch (one abaInParallel call per stage); target >= 10x.
+- batched: 1024 robots, 20 steps each, compiled (threads across robots, then on one thread) vs
+  the Python engine's batch (one abaInParallel call per stage).
 - basin: the 64 x 64 passive-compass basin (20 steps per point) as one batch, both engines;
-  target >= 10x (the README's sweep of it ran 1350 points/s).
+  most points fall within a step or two, so its floor counts the evaluations actually made.
 - ilc: §5's iterations of the 2-step law on the kneed biped with torso (the compiled plant), and
-  the same learner's time per trial on the Python plant; target 5000 iterations <= 10 s.
-- floor: what the dynamics alone cost. Dynamics evaluations per walking step (counted on the
-  Python engine, same integrator and tolerance) times the C++ cost of one evaluation
-  (``_core.dynamics_seconds``: the core's CRBA + Cholesky, and pinocchio::aba) give the fastest a
-  walk can be on one core; from it the best ratio any engine could reach against each comparison.
+  the same learner's time per trial on the Python plant.
+- floor: what the dynamics alone cost (issue #26's yardstick). Each compiled path counts the
+  dynamics evaluations it made (``compiled_walk(evaluations=...)``; the ILC trial: 4 per RK4
+  step); times the C++ cost of one evaluation (``_core.dynamics_seconds``: the core's CRBA +
+  Cholesky; the world-convention CRBA and pinocchio::aba beside it, bench_dynamics.py), divided
+  by the cores the path runs on, that is the fastest
+  the path can be. ``floor.X_of_floor`` = that time / the measured time (target >= 0.7 each);
+  ``floor.thread_scaling``: the batch's rate on all cores / (cores x its rate on one thread);
+  ``floor.ilc_5000_of_floor``: §5's 5000 iterations' wall time / their floor (target <= 1.4).
 Run: python benchmarks/bench_core.py [--json] [--ilc-iterations 5000] [--python-ilc-iterations 200]
 """
 
@@ -22,14 +26,34 @@ import argparse
 import json
 import os
 import sys
+import time
 
 import numpy as np
 from bench_walking import best_time, post_states  # the same timing and error measure as the walking benchmark
 
 from pinbiped import Biped, SimOptions, core, simulate, simulate_batch
 
+DYNAMICS = ("crba_local", "crba_world", "aba_local", "aba_world")  # _core.dynamics_seconds' ways, in its order
 FIXED_POINT = np.array([-0.27127461798, 0.27127461798, 1.09286681058, 0.37613459353])
 X0 = FIXED_POINT + np.array([0.01, -0.01, 0.02, 0.0])
+
+
+def compiled(biped, X, steps, opt, threads=None):
+    """The compiled walks of view states X (B, 2n) as ``simulate_batch`` runs them, timed: (seconds,
+    trajectories, dynamics evaluations)."""
+    n = biped.nq
+    P = np.empty((2 * n, len(X)))
+    for b, x in enumerate(X):
+        P[:n, b], P[n:, b] = biped.from_view(0, x)
+    evals = []
+    t0 = time.perf_counter()
+    trs = core.compiled_walk(biped, None, P, np.zeros(len(X), int), steps, np.inf, opt, None, threads=threads, evaluations=evals)
+    return time.perf_counter() - t0, trs, sum(evals)
+
+
+def best_compiled(biped, X, steps, opt, repeat, threads=None):
+    runs = [compiled(biped, X, steps, opt, threads) for _ in range(repeat)]
+    return min(runs, key=lambda r: r[0])
 
 
 def single(biped, args):
@@ -38,7 +62,8 @@ def single(biped, args):
     for engine, repeat in (("compiled", args.repeat * 4), ("python", args.repeat)):
         opt = SimOptions(rtol=args.rtol, atol=args.rtol, record=False, engine=engine)
         t, tr = best_time(lambda opt=opt: simulate(biped, x0=X0, steps=100, options=opt), repeat)
-        out[engine] = {"steps_per_s": 100 / t, "error": float(np.abs(post_states(tr) - ref).max())}
+        out[engine] = {"steps_per_s": 100 / t, "error": float(np.abs(post_states(tr) - ref).max()), "seconds": t}
+    out["compiled"]["evaluations"] = compiled(biped, X0[None], 100, SimOptions(rtol=args.rtol, atol=args.rtol, record=False), 1)[2]
     out["ratio"] = out["compiled"]["steps_per_s"] / out["python"]["steps_per_s"]
     return out
 
@@ -47,11 +72,13 @@ def batched(biped, args):
     rng = np.random.default_rng(0)
     X = FIXED_POINT + rng.normal(0.0, 0.005, (args.batch, 4))
     X[:, 1] = -X[:, 0]
+    opt = SimOptions(rtol=args.rtol, atol=args.rtol, record=False)
     out = {}
-    for engine, repeat in (("compiled", 3), ("python", 1)):
-        opt = SimOptions(rtol=args.rtol, atol=args.rtol, record=False, engine=engine)
-        t, trs = best_time(lambda opt=opt: simulate_batch(biped, None, X, steps=20, options=opt), repeat)
-        out[engine] = {"robot_steps_per_s": sum(tr.n_steps for tr in trs) / t}
+    for key, threads in (("compiled", None), ("compiled_one_thread", 1)):
+        t, trs, evals = best_compiled(biped, X, 20, opt, 3, threads)
+        out[key] = {"robot_steps_per_s": sum(tr.n_steps for tr in trs) / t, "seconds": t, "evaluations": evals}
+    t, trs = best_time(lambda: simulate_batch(biped, None, X, steps=20, options=opt.but(engine="python")), 1)
+    out["python"] = {"robot_steps_per_s": sum(tr.n_steps for tr in trs) / t}
     out["ratio"] = out["compiled"]["robot_steps_per_s"] / out["python"]["robot_steps_per_s"]
     return out
 
@@ -62,11 +89,12 @@ def basin(biped, args):
     _, x = biped.default_state()
     X = np.tile(x, (g * g, 1))
     X[:, 0], X[:, 1], X[:, 2] = a.ravel(), -a.ravel(), b.ravel()
-    out = {}
-    for engine in ("compiled", "python"):
-        opt = SimOptions(rtol=1e-8, atol=1e-8, record=False, engine=engine)
-        t, trs = best_time(lambda opt=opt: simulate_batch(biped, None, X, steps=20, options=opt), 1)
-        out[engine] = {"points_per_s": g * g / t, "walked": sum(tr.n_steps == 20 for tr in trs)}
+    opt = SimOptions(rtol=1e-8, atol=1e-8, record=False)
+    t, trs, evals = best_compiled(biped, X, 20, opt, 2)
+    out = {"compiled": {"points_per_s": g * g / t, "walked": sum(tr.n_steps == 20 for tr in trs), "seconds": t, "evaluations": evals}}
+    out["compiled"]["steps_taken"] = sum(tr.n_steps for tr in trs)
+    t, trs = best_time(lambda: simulate_batch(biped, None, X, steps=20, options=opt.but(engine="python")), 1)
+    out["python"] = {"points_per_s": g * g / t, "walked": sum(tr.n_steps == 20 for tr in trs)}
     out["ratio"] = out["compiled"]["points_per_s"] / out["python"]["points_per_s"]
     out["same_basin"] = out["compiled"]["walked"] == out["python"]["walked"]
     return out
@@ -96,7 +124,7 @@ def ilc(args):
 
 
 def floor(biped, res, args):
-    """The dynamics' own cost and the best ratios it allows (see the module docstring)."""
+    """The dynamics' own cost and each path's fraction of it (see the module docstring)."""
     from pinbiped.dynamics import forward_dynamics
 
     calls = [0]
@@ -110,26 +138,37 @@ def floor(biped, res, args):
     per_step = calls[0] / 100
     ext = core.extension()
 
-    def dyn(b, aba):
+    def dyn(b, how=0):
         q, v = b.from_view(*b.default_state())
-        return min(ext.dynamics_seconds(b.contacts[0].model, q, v, np.zeros(b.nq), 100000, aba) for _ in range(3))
+        return min(ext.dynamics_seconds(b.contacts[0].model, q, v, np.zeros(b.nq), 100000, how) for _ in range(3))
 
-    crba, aba = dyn(biped, False), dyn(biped, True)
-    floor_single = 1.0 / (per_step * crba)  # steps/s on one core
-    cores = min(os.cpu_count() or 1, 2 if args.batch > 1 else 1)
-    per_trial = 4 * res["ilc"]["rk4_steps_per_trial"] * dyn(Biped.from_urdf("kneed_torso"), False)
+    ways = {name: dyn(biped, how) for how, name in enumerate(DYNAMICS)}
+    crba = ways["crba_local"]
+    cores = min(os.cpu_count() or 1, args.batch)
+    s, b, g = res["single"]["compiled"], res["batched"], res["basin"]["compiled"]
+    per_trial = 4 * res["ilc"]["rk4_steps_per_trial"] * dyn(Biped.from_urdf("kneed_torso"))
     i = res["ilc"]["compiled"]
     trials_5000 = i["trials"] / max(1, i["iterations"]) * 5000
+    floor_single = 1.0 / (per_step * crba)  # steps/s on one core
+    one, many = b["compiled_one_thread"], b["compiled"]
     return {
         "dynamics_per_step": per_step,
-        "dynamics_us": {"crba_cholesky": 1e6 * crba, "aba": 1e6 * aba},
-        "floor_steps_per_s_one_core": floor_single,
-        "compiled_single_of_floor": res["single"]["compiled"]["steps_per_s"] / floor_single,
-        "best_single_ratio": floor_single / res["single"]["python"]["steps_per_s"],
+        "dynamics_per_step_compiled": s["evaluations"] / 100,
+        "dynamics_us": {name: 1e6 * t for name, t in ways.items()},
         "cores": cores,
-        "best_batched_ratio": cores * floor_single / res["batched"]["python"]["robot_steps_per_s"],
+        "floor_steps_per_s_one_core": floor_single,
+        "compiled_single_of_floor": s["evaluations"] * crba / s["seconds"],
+        "batched_of_floor": many["evaluations"] * crba / cores / many["seconds"],
+        "batched_one_thread_of_floor": one["evaluations"] * crba / one["seconds"],
+        "thread_scaling": many["robot_steps_per_s"] / (cores * one["robot_steps_per_s"]),
+        "basin_of_floor": g["evaluations"] * crba / cores / g["seconds"],
+        "basin_dynamics_per_point": g["evaluations"] / (args.grid * args.grid),
         "ilc_trial_floor_ms": 1e3 * per_trial,
+        "ilc_of_floor": 1e3 * per_trial / i["ms_per_trial"],
         "ilc_5000_floor_s": trials_5000 * per_trial,
+        "ilc_5000_of_floor": i["wall_s"] * 5000 / max(1, i["iterations"]) / (trials_5000 * per_trial),
+        "best_single_ratio": floor_single / res["single"]["python"]["steps_per_s"],
+        "best_batched_ratio": cores * floor_single / res["batched"]["python"]["robot_steps_per_s"],
     }
 
 
@@ -149,7 +188,7 @@ def main(argv=None):
     biped = Biped.from_urdf("compass")
     res = {"single": single(biped, args), "batched": batched(biped, args), "basin": basin(biped, args), "ilc": ilc(args)}
     res["floor"] = floor(biped, res, args)
-    res["targets"] = {"single_ratio": 30, "batched_ratio": 10, "basin_ratio": 10, "ilc_5000_s": 10}
+    res["targets"] = {"single_ratio": 30, "X_of_floor": 0.7, "ilc_5000_of_floor": 1.4}
     if args.json:
         print(json.dumps(res))
         return 0
@@ -158,17 +197,18 @@ def main(argv=None):
         f"single compass, 100 steps: compiled {s['compiled']['steps_per_s']:.0f} steps/s (error {s['compiled']['error']:.1e}), "
         f"Python {s['python']['steps_per_s']:.0f} steps/s (error {s['python']['error']:.1e}): {s['ratio']:.1f}x (target 30x)\n"
         f"batched ({args.batch}): compiled {b['compiled']['robot_steps_per_s']:.0f} robot-steps/s, "
-        f"Python {b['python']['robot_steps_per_s']:.0f}: {b['ratio']:.1f}x (target 10x)\n"
+        f"Python {b['python']['robot_steps_per_s']:.0f}: {b['ratio']:.1f}x\n"
         f"basin {args.grid}x{args.grid}: compiled {g['compiled']['points_per_s']:.0f} points/s, Python {g['python']['points_per_s']:.0f}: "
-        f"{g['ratio']:.1f}x (target 10x), same basin: {g['same_basin']}\n"
+        f"{g['ratio']:.1f}x, same basin: {g['same_basin']}\n"
         f"ILC 2-step law: {i['compiled']['iterations']} iterations, {i['compiled']['trials']} trials in {i['compiled']['wall_s']:.1f} s "
-        f"(target 10 s for 5000); per trial {i['compiled']['ms_per_trial']:.2f} ms vs Python plant {i['python']['ms_per_trial']:.2f} ms: "
+        f"; per trial {i['compiled']['ms_per_trial']:.2f} ms vs Python plant {i['python']['ms_per_trial']:.2f} ms: "
         f"{i['ratio_per_trial']:.1f}x\n"
-        f"floor: {f['dynamics_per_step']:.0f} dynamics evaluations per walking step at {f['dynamics_us']['crba_cholesky']:.2f} us each "
-        f"(pinocchio::aba {f['dynamics_us']['aba']:.2f} us): at most {f['floor_steps_per_s_one_core']:.0f} steps/s on one core; "
-        f"the compiled walk runs at {100 * f['compiled_single_of_floor']:.0f}% of it. Best possible ratios: single "
-        f"{f['best_single_ratio']:.0f}x, batched on {f['cores']} cores {f['best_batched_ratio']:.1f}x; ILC: a trial's dynamics alone "
-        f"{f['ilc_trial_floor_ms']:.2f} ms, 5000 iterations' {f['ilc_5000_floor_s']:.0f} s"
+        f"floor: {f['dynamics_per_step_compiled']:.1f} dynamics evaluations per walking step at {f['dynamics_us']['crba_local']:.2f} us "
+        f"each (pinocchio::aba {f['dynamics_us']['aba_local']:.2f} us), {f['cores']} cores. Fraction of the floor (target >= 0.7): single "
+        f"{f['compiled_single_of_floor']:.2f}, batched {f['batched_of_floor']:.2f} (one thread {f['batched_one_thread_of_floor']:.2f}, "
+        f"thread scaling {f['thread_scaling']:.2f}), basin {f['basin_of_floor']:.2f} ({f['basin_dynamics_per_point']:.0f} evaluations "
+        f"per point), ILC trial {f['ilc_of_floor']:.2f} (floor {f['ilc_trial_floor_ms']:.2f} ms); 5000 ILC iterations "
+        f"{f['ilc_5000_of_floor']:.2f}x their floor of {f['ilc_5000_floor_s']:.1f} s (target <= 1.4)"
     )
     return 0
 

@@ -29,6 +29,7 @@ from pinbiped.impact import impact
 
 RK4_DECAY = 0.95  # |R(hλ)| of RK4 kept below this for every fast mode (|hλ| >= 1) of the PD loop
 MAX_SUBSTEPS = 16
+MODE_SAMPLES = 20  # the PD loop's modes are checked at about this many samples of a trial
 
 
 @dataclass(frozen=True)
@@ -140,13 +141,13 @@ class PDPlant:
             raise PinbipedError(f"input must have shape {(N + 1, n)}, got {ubar.shape}")
         q, v = self.biped.from_view(self.contact, x0)
         tb = (ubar - self.kp * self.c) @ self.P  # Pᵀ(ū - K_P c), row per sample
-        Q, V = self._substeps(lambda sub: self._integrate(q, v, tb, sub), lambda Q, V: (Q, V))
-        return self._record(Q, V, ubar)
+        return self._trials(q[:, None], v[:, None], tb[:, :, None], ubar[None], single=True)[0]
 
     def run_batch(self, x0, ubars) -> list[Experiment]:
         """Trials from the view state ``x0`` (2n,) or one per trial (B, 2n), with the inputs
-        ``ubars`` (B, N+1, n), integrated together (one ``pinocchio.abaInParallel`` call per RK4
-        stage); substeps as ``run`` chooses them, judged on the first trial."""
+        ``ubars`` (B, N+1, n), integrated together (compiled: threads across trials; Python: one
+        ``pinocchio.abaInParallel`` call per RK4 stage); substeps as ``run`` chooses them, judged
+        on the first trial."""
         n, N = self.n, self.samples
         ubars = np.asarray(ubars, dtype=float)
         if ubars.ndim != 3 or ubars.shape[1:] != (N + 1, n):
@@ -155,14 +156,32 @@ class PDPlant:
         qv = [self.biped.from_view(self.contact, x) for x in x0]
         tb = np.einsum("bkj,ji->kib", ubars - self.kp * self.c, self.P)  # (N+1, nq, B)
         qb, vb = np.column_stack([q for q, _ in qv]), np.column_stack([v for _, v in qv])
-        Q, V = self._substeps(lambda sub: self._integrate(qb, vb, tb, sub), lambda Q, V: (Q[..., 0], V[..., 0]))
+        return self._trials(qb, vb, tb, ubars, single=False)
+
+    def _trials(self, q, v, tb, ubars, single: bool) -> list[Experiment]:
+        """The trials from pinned states (q, v) (nq, B) with feed-forward tables ``tb`` (N+1, nq, B):
+        on the compiled core when it is there (``options.engine`` 'auto'; 'python' runs the
+        reference below), the whole trial in C++ (the PD loop, the substep check, the records)."""
+        if self.options.engine != "python" and core.available():
+            X0, tables = np.concatenate((q, v)), [tb[:, :, b] for b in range(tb.shape[2])]
+            stride = max(1, self.samples // MODE_SAMPLES)
+            sub, rows = core.plant_trials(
+                self.biped, self.contact, self.other, X0, tables, self._K, self.t1, self.sub, MAX_SUBSTEPS, single, RK4_DECAY, stride
+            )
+            self.sub = sub
+            return [self._compiled_record(row, u) for row, u in zip(rows, ubars)]
+        if single:
+            Q, V = self._substeps(lambda sub: self._integrate(q[:, 0], v[:, 0], tb[:, :, 0], sub), lambda Q, V: (Q, V))
+            return [self._record(Q, V, ubars[0])]
+        Q, V = self._substeps(lambda sub: self._integrate(q, v, tb, sub), lambda Q, V: (Q[..., 0], V[..., 0]))
         return [self._record(Q[..., b], V[..., b], ubars[b]) for b in range(len(ubars))]
 
     def _substeps(self, integrate, first):
         """Integrate with ``sub`` RK4 steps per sample, from the last trial's ``sub``: doubled until
         RK4 damps every fast mode of the PD loop along the ``first`` trajectory (``RK4_DECAY``), and
         never lowered again, so that the trials a learner compares are integrated alike. ``sub``
-        is part of a checkpoint (the plant's state)."""
+        is part of a checkpoint (the plant's state). (The Python reference of ``pd_damped`` in
+        ``src/core/plant.hpp``.)"""
         N, sub = self.samples, self.sub
         while True:
             Q, V = integrate(sub)
@@ -175,17 +194,8 @@ class PDPlant:
 
     def _integrate(self, q, v, tb, sub: int) -> tuple[np.ndarray, np.ndarray]:
         """RK4 with ``sub`` steps per sample, ū linear in between; states at the samples. ``q``, ``v``
-        (nq,) for one trial or (nq, B) for a batch (then ``tb`` is (N+1, nq, B)). On the compiled
-        core when it is there (``options.engine``: 'auto'; 'python' runs the reference loop below)."""
-        if self.options.engine != "python":
-            single = q.ndim == 1
-            X0 = np.concatenate((q, v))
-            tables = [tb] if single else [tb[:, :, b] for b in range(tb.shape[2])]
-            rolled = core.plant_rollout(self._model, X0[:, None] if single else X0, tables, self._K, self.t1, sub, single)
-            if rolled is not None:
-                n = self.n
-                X = rolled[0] if single else np.stack(rolled, axis=2)
-                return X[:, :n], X[:, n:]
+        (nq,) for one trial or (nq, B) for a batch (then ``tb`` is (N+1, nq, B)). The Python
+        reference of ``pd_rollout`` in ``src/core/plant.hpp``."""
         N = self.samples
         h = self.t1 / (N * sub)
         if sub == 1:
@@ -235,10 +245,10 @@ class PDPlant:
         return Q, V
 
     def _modes(self, Q: np.ndarray) -> np.ndarray:
-        """Eigenvalues λ [1/s] of the PD loop with M frozen, (λ² M + λ K_D + K_P) x = 0, at 20
-        samples of a trial (gravity and Coriolis terms are slow beside them)."""
+        """Eigenvalues λ [1/s] of the PD loop with M frozen, (λ² M + λ K_D + K_P) x = 0, at about
+        MODE_SAMPLES samples of a trial (gravity and Coriolis terms are slow beside them)."""
         n = self.n
-        Mi = np.linalg.inv([symmetrize(pin.crba(self._model, self._data, q)) for q in Q[:: max(1, self.samples // 20)]])
+        Mi = np.linalg.inv([symmetrize(pin.crba(self._model, self._data, q)) for q in Q[:: max(1, self.samples // MODE_SAMPLES)]])
         A = np.zeros((len(Mi), 2 * n, 2 * n))
         A[:, :n, n:] = np.eye(n)
         A[:, n:, :n] = -Mi @ self.Kq
@@ -246,24 +256,40 @@ class PDPlant:
         return np.linalg.eigvals(A).ravel()
 
     def _record(self, Q: np.ndarray, V: np.ndarray, ubar: np.ndarray) -> Experiment:
+        """A Python-integrated trial's record (the reference of ``record_trial`` in ``src/core/plant.hpp``)."""
+        if not (np.all(np.isfinite(Q)) and np.all(np.isfinite(V))):
+            return self._experiment(Q, V, ubar, None, None, None, False, math.nan)
+        res = impact(self.biped, self.contact, self.other, Q[-1], V[-1])
+        x_post = self.biped.to_view(self.other, res.q_post, res.v_post)
+        return self._experiment(Q, V, ubar, self._cm.point_heights(Q.T), x_post, res.step_vector, res.valid, res.liftoff_velocity)
+
+    def _compiled_record(self, row, ubar: np.ndarray) -> Experiment:
+        """A compiled trial's record: ``core.plant_trials``' row."""
+        X, Z, x_post, step_x, step_z, liftoff, valid, finite = row
+        n = self.n
+        Q, V = X[:, :n], X[:, n:]
+        if not finite:
+            return self._experiment(Q, V, ubar, None, None, None, False, math.nan)
+        return self._experiment(Q, V, ubar, np.asarray(Z).reshape(-1, self.samples + 1), x_post, np.array([step_x, step_z]), valid, liftoff)
+
+    def _experiment(self, Q, V, ubar, z, x_post, step, valid: bool, liftoff: float) -> Experiment:
+        """The ``Experiment`` of pinned samples (Q, V), point heights z (rows: the other contact,
+        then the fall frame) and the touchdown's post-impact view state, step and lift-off rate;
+        z None: the trial blew up."""
         n = self.n
         y = Q @ self.P.T + self.c
         dy = V @ self.P.T
-        nan = np.full(n, np.nan)
-        if not (np.all(np.isfinite(Q)) and np.all(np.isfinite(V))):
-            bad = np.full(self.samples + 1, np.nan)
+        if z is None:
+            bad, nan = np.full(self.samples + 1, np.nan), np.full(n, np.nan)
             return Experiment(self.t, y, dy, ubar, bad, bad, nan, nan, np.full(2, np.nan), Status.NAN)
-        z = self._cm.point_heights(Q.T)
         toe = z[0]
         fall = z[-1] if self._has_fall else np.full(toe.shape, np.inf)
-        res = impact(self.biped, self.contact, self.other, Q[-1], V[-1])
-        x_post = self.biped.to_view(self.other, res.q_post, res.v_post)
         status = Status.OK
         if self._has_fall and fall.min() < self._fall_height:
             status = Status.FELL
-        elif not res.valid:
+        elif not valid:
             status = Status.INVALID_IMPACT
-        return Experiment(self.t, y, dy, ubar, toe, fall, x_post[:n], x_post[n:], res.step_vector, status, res.liftoff_velocity)
+        return Experiment(self.t, y, dy, ubar, toe, fall, x_post[:n], x_post[n:], step, status, liftoff)
 
     # ------------------------------------------------------------------ kinematics for the cost
     def toe_height_gradient(self, y: np.ndarray) -> np.ndarray:

@@ -25,6 +25,12 @@ from .status import Status
 from .trajectory import Event, Trajectory
 
 _STATUS = (Status.OK, Status.FELL, Status.INVALID_IMPACT, Status.ERROR)
+# The flow's forward dynamics per robot (src/core/robot.hpp's Dynamics): CRBA + Cholesky (local
+# convention) for small models, ABA (world convention) from ABA_FROM_NV joints on, where
+# benchmarks/bench_dynamics.py measured it cheaper (Digit's nv = 9: 2.64 against 3.02 us; every
+# model of nv <= 7 the other way, e.g. the compass 0.54 against 0.61 us).
+DYNAMICS_CRBA_LOCAL, DYNAMICS_ABA_WORLD = 0, 3
+ABA_FROM_NV = 9
 
 
 @cache
@@ -113,6 +119,7 @@ def _robot(biped):
             list(cm.others),
             [cm.ext_frame[name] for name in biped.spec.contacts],
         )
+    r.set_dynamics(DYNAMICS_ABA_WORLD if biped.nq >= ABA_FROM_NV else DYNAMICS_CRBA_LOCAL)
     g = biped.spec.guard
     r.set_guard(g.min_step_length, g.min_step_time, g.max_step_time, g.fall_height, g.behind == "fall", g.fall_frame is not None)
     _robots[key] = r
@@ -133,16 +140,20 @@ def _tableau(method: str):
 
 
 # ------------------------------------------------------------------ the dispatch
-def compiled_walk(biped, controller, X, contact, steps: int, t_max: float, options, dynamics, progress=None) -> list[Trajectory] | None:
+def compiled_walk(
+    biped, controller, X, contact, steps: int, t_max: float, options, dynamics, progress=None, threads: int | None = None, evaluations=None
+) -> list[Trajectory] | None:
     """The walks of robots at pinned states X (2n, B) on stance contacts ``contact`` (B,) run by the
-    compiled core, or None when they must run on the Python path (see the module's docstring)."""
+    compiled core, or None when they must run on the Python path (see the module's docstring).
+    ``threads``: how many (default: the cores); ``evaluations``: a list that gets each walk's
+    count of dynamics evaluations (the benchmarks' floor)."""
     law, why = _law(biped, controller, dynamics) if options.engine != "python" else (None, "engine = 'python'")
     if why is not None:
         if options.engine == "compiled":
             raise PinbipedError(f"SimOptions(engine='compiled') cannot run this walk: {why}")
         return None
     core = extension()
-    threads = min(_cores(), X.shape[1])
+    threads = min(threads or _cores(), X.shape[1])
     out = core.walk(
         _robot(biped),
         _tableau(options.method),
@@ -160,6 +171,8 @@ def compiled_walk(biped, controller, X, contact, steps: int, t_max: float, optio
     )
     urdf = str(Path(biped.urdf_path).resolve())
     trs = [_trajectory(biped, options, steps, t_max, r, urdf) for r in out]
+    if evaluations is not None:
+        evaluations.extend(r[9] for r in out)
     if controller is not None:  # the compiled law kept its own memory; the controller hears of each touchdown too
         for b, tr in enumerate(trs):
             for event in tr.events:
@@ -228,15 +241,41 @@ def dgf_law(table, RinvBt_T, T, X0, XF, D, lands, kp, kd, u_eq, S: list, landing
     )
 
 
-def plant_rollout(model, X0: np.ndarray, tables: list[np.ndarray], K: np.ndarray, t1: float, sub: int, single: bool):
-    """The ILC plant's RK4 trials compiled (``PDPlant._integrate``): states at the samples, one
-    (N+1, 2n) array per column of X0 (2n, B), or None without the extension."""
-    core = extension()
-    if core is None:
-        return None
-    threads = min(_cores(), X0.shape[1])
-    return core.plant_rollout(
-        model, np.asarray(X0, dtype=float), [np.asarray(t, dtype=float) for t in tables], K, t1, int(sub), single, threads
+def plant_trials(
+    biped,
+    contact: int,
+    other: int,
+    X0: np.ndarray,
+    tables: list[np.ndarray],
+    K: np.ndarray,
+    t1: float,
+    sub: int,
+    max_sub: int,
+    single: bool,
+    decay: float,
+    stride: int,
+) -> tuple[int, list]:
+    """The ILC plant's trials compiled (``controllers/ilc_plant.PDPlant``): RK4 under the PD law
+    τ = T(t) - K x from pinned states X0 (2n, B) with feed-forward tables (N+1, nq) [N m] over
+    [0, t1] [s], ``sub`` RK4 steps per sample doubled up to ``max_sub`` until RK4 damps the loop's
+    fast modes along the first trial (|R(hλ)| <= ``decay``, M frozen every ``stride`` samples);
+    ``single``: the one-trial blow-up test. (sub, per trial (X, Z, x_post, step_x, step_z,
+    liftoff, valid, finite)): the states at the samples, the point heights, the touchdown of
+    ``other`` at t1. The trials run on threads across the batch."""
+    return extension().plant_trials(
+        _robot(biped),
+        int(contact),
+        int(other),
+        np.asarray(X0, dtype=float),
+        [np.asarray(t, dtype=float) for t in tables],
+        np.asarray(K, dtype=float),
+        float(t1),
+        int(sub),
+        int(max_sub),
+        bool(single),
+        float(decay),
+        int(stride),
+        min(_cores(), X0.shape[1]),
     )
 
 
@@ -273,7 +312,7 @@ def _trajectory(biped, options, steps, t_max, r, urdf: str) -> Trajectory:
     """The record of one compiled walk: its samples' columns and its events, each event's arrays
     rows of the batch-wide blocks (views, sliced once per walk, not per event); ``urdf``: the
     URDF's absolute path, resolved once per batch."""
-    S, E, status, why, a, b, c, law_why, _ = r
+    S, E, status, why, a, b, c, law_why = r[:8]
     n = biped.nq
     S = np.asarray(S).reshape(3 * n + 4, -1).T  # (eigenpy gives a one-column matrix as a vector)
     E = np.asarray(E).reshape(8 * n + 10, -1).T

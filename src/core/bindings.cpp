@@ -53,6 +53,11 @@ void add_contact(Robot &r, const pinocchio::Model &model, const pinocchio::Model
   r.contacts.push_back(std::move(k));
 }
 
+// how every contact's flow evaluates its dynamics (a Dynamics, chosen by pinbiped.core)
+void set_dynamics(Robot &r, int how) {
+  for (Contact &c : r.contacts) c.dynamics = how;
+}
+
 void set_guard(Robot &r, double min_step_length, double min_step_time, double max_step_time, double fall_height, bool behind_fall,
                bool has_fall) {
   r.guard = Guard{min_step_length, min_step_time, max_step_time, fall_height, behind_fall, has_fall};
@@ -77,6 +82,22 @@ MatrixXd rows(const std::vector<double> &v, int width, int n) {
   return Eigen::Map<const MatrixXd>(v.data(), width, n);
 }
 
+// Run job(b, work) for b in [0, B) on `threads` threads (the calling one among them), each with its
+// own Pinocchio data; called with the GIL released.
+template <class Job>
+void spread(const Robot &r, int B, int threads, Job &&job) {
+  const int T = std::max(1, std::min(threads, B));
+  std::atomic<int> next{0};
+  auto worker = [&]() {
+    Work w(r);
+    for (int b = next++; b < B; b = next++) job(b, w);
+  };
+  std::vector<std::thread> pool;
+  for (int i = 1; i < T; ++i) pool.emplace_back(worker);
+  worker();
+  for (auto &th : pool) th.join();
+}
+
 // Walk robots from pinned states X0 (columns) on stance contacts `contacts`, `threads` at a time.
 bp::list walk(const Robot &r, const Tableau &m, bp::object law_obj, const MatrixXd &X0, const bp::object &contacts, bool record,
               double dt, double rtol, double atol, double max_step, double t_max, int steps, int threads) {
@@ -88,25 +109,16 @@ bp::list walk(const Robot &r, const Tableau &m, bp::object law_obj, const Matrix
   const std::vector<int> con = ints(contacts);
   const int B = static_cast<int>(X0.cols());
   std::vector<Result> res(B);
-  const int T = std::max(1, std::min(threads, B));
   {
     PyThreadState *save = PyEval_SaveThread();  // the walk touches no Python object
-    std::atomic<int> next{0};
-    auto worker = [&]() {
-      Work w(r);
-      for (int b = next++; b < B; b = next++) res[b] = Walker(r, w, m, law, o, X0.col(b), con[b], b).run();
-    };
-    std::vector<std::thread> pool;
-    for (int i = 1; i < T; ++i) pool.emplace_back(worker);
-    worker();
-    for (auto &th : pool) th.join();
+    spread(r, B, threads, [&](int b, Work &w) { res[b] = Walker(r, w, m, law, o, X0.col(b), con[b], b).run(); });
     PyEval_RestoreThread(save);
   }
   const int n = r.nq, width_s = 3 * n + 4, width_e = 4 + 8 * n + 6;
   bp::list out;
   for (const Result &x : res) {
     out.append(bp::make_tuple(rows(x.samples, width_s, x.n_samples), rows(x.events, width_e, x.n_events), x.status, x.why, x.val[0],
-                              x.val[1], x.val[2], x.law_why, x.x_end));
+                              x.val[1], x.val[2], x.law_why, x.x_end, x.evals));
   }
   return out;
 }
@@ -148,34 +160,40 @@ std::shared_ptr<DGFLaw> dgf_law(const std::shared_ptr<DGFTable> &table, const Ma
   return law;
 }
 
-// The ILC plant's trials: from states x0 (columns) with feed-forward tables `tbs` ((N+1) x nq each).
-bp::list plant_rollout(const pinocchio::Model &model, const MatrixXd &x0, const bp::list &tbs, const MatrixXd &K, double t1, int sub,
-                       bool single, int threads) {
-  const int B = static_cast<int>(x0.cols());
-  std::vector<MatrixXd> tb(B), X(B);
+// The ILC plant's trials (PDPlant._trials): from pinned states x0 (columns) with feed-forward tables
+// `tbs` ((N+1) x nq each), `sub` RK4 steps per sample, doubled (up to max_sub) until RK4 damps the
+// first trial's fast modes (pd_damped: `decay`, every `stride`-th sample), then each trial's
+// records. (sub, [(X, Z, x_post, step_x, step_z, liftoff, valid, finite)]).
+bp::tuple plant_trials(const Robot &r, int contact, int other, const MatrixXd &x0, const bp::list &tbs, const MatrixXd &K, double t1,
+                       int sub, int max_sub, bool single, double decay, int stride, int threads) {
+  const int B = static_cast<int>(x0.cols()), n = r.nq;
+  std::vector<MatrixXd> tb(B);
   for (int b = 0; b < B; ++b) tb[b] = bp::extract<MatrixXd>(tbs[b]);
-  const int T = std::max(1, std::min(threads, B));
+  const pinocchio::Model &model = r.contacts[contact].model;
+  std::vector<Trial> out(B);
   {
-    PyThreadState *save = PyEval_SaveThread();
-    std::atomic<int> next{0};
-    auto worker = [&]() {
+    PyThreadState *save = PyEval_SaveThread();  // the trials touch no Python object
+    while (true) {
+      spread(r, B, threads, [&](int b, Work &w) { pd_rollout(model, w.data[contact], x0.col(b), tb[b], K, t1, sub, single, out[b].X, r.contacts[contact].dynamics);
+      });
+      if (sub >= max_sub) break;
+      const MatrixXd &X = out[0].X;
       pinocchio::Data data(model);
-      for (int b = next++; b < B; b = next++) pd_rollout(model, data, x0.col(b), tb[b], K, t1, sub, single, X[b]);
-    };
-    std::vector<std::thread> pool;
-    for (int i = 1; i < T; ++i) pool.emplace_back(worker);
-    worker();
-    for (auto &th : pool) th.join();
+      const double h = t1 / ((X.rows() - 1) * sub);
+      if (X.rightCols(n).allFinite() && pd_damped(model, data, X, K, stride, h, decay)) break;
+      sub = std::min(2 * sub, max_sub);
+    }
+    spread(r, B, threads, [&](int b, Work &w) { record_trial(r, w, contact, other, out[b]); });
     PyEval_RestoreThread(save);
   }
-  bp::list out;
-  for (const MatrixXd &x : X) out.append(x);
-  return out;
+  bp::list rows;
+  for (const Trial &t : out) rows.append(bp::make_tuple(t.X, t.Z, t.x_post, t.step_x, t.step_z, t.liftoff, t.valid, t.finite));
+  return bp::make_tuple(sub, rows);
 }
 
-// Seconds per forward-dynamics evaluation of `model` at (q, v, tau) in a C++ loop of `calls`: the
-// core's own (CRBA + Cholesky, as the flow) or, with aba, pinocchio::aba (benchmarks' floor).
-double dynamics_seconds(const pinocchio::Model &model, const VectorXd &q, const VectorXd &v, const VectorXd &tau, int calls, bool aba) {
+// Seconds per forward-dynamics evaluation of `model` at (q, v, tau) in a C++ loop of `calls`, by
+// `how` (a Dynamics: the benchmarks' floor, and the choice of the cheapest per robot).
+double dynamics_seconds(const pinocchio::Model &model, const VectorXd &q, const VectorXd &v, const VectorXd &tau, int calls, int how) {
   pinocchio::Data data(model);
   VectorXd a(model.nv), qq = q;
   double sink = 0;
@@ -183,10 +201,7 @@ double dynamics_seconds(const pinocchio::Model &model, const VectorXd &q, const 
   const auto t0 = std::chrono::steady_clock::now();
   for (int i = 0; i < calls; ++i) {
     qq[0] = q[0] + 1e-9 * (i % 7);  // a fresh configuration each time
-    if (aba)
-      a = pinocchio::aba(model, data, CRef(qq), CRef(v), CRef(tau));
-    else
-      forward_dynamics(model, data, qq, v, tau, a);
+    forward_dynamics(model, data, qq, v, tau, a, how);
     sink += a[0];
   }
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -203,6 +218,7 @@ BOOST_PYTHON_MODULE(_core) {
   bp::class_<Robot>("Robot", "A Biped packed for the compiled core (built by pinbiped.core).", bp::init<>())
       .def("add_contact", &add_contact)
       .def("set_guard", &set_guard)
+      .def("set_dynamics", &set_dynamics)
       .def_readonly("nq", &Robot::nq);
   bp::class_<Tableau, std::shared_ptr<Tableau>, boost::noncopyable>("Tableau", bp::no_init);
   bp::def("rk4_tableau", &rk4_tableau);
@@ -216,6 +232,6 @@ BOOST_PYTHON_MODULE(_core) {
   bp::def("dgf_law", &dgf_law);
   bp::scope().attr("dgf_max_state") = DGF_NMAX;
   bp::def("walk", &walk);
-  bp::def("plant_rollout", &plant_rollout);
+  bp::def("plant_trials", &plant_trials);
   bp::def("dynamics_seconds", &dynamics_seconds);
 }

@@ -33,6 +33,7 @@ struct Result {
   std::vector<double> samples;  // rows: t, q, v, tau, contact, step, stance_x
   std::vector<double> events;   // rows: see Walker::touchdown
   int status = OK, why = COMPLETED, n_samples = 0, n_events = 0;
+  long evals = 0;  // dynamics evaluations (the flow's), for the benchmarks' floor
   double val[3] = {0, 0, 0};
   std::string law_why;
   VectorXd x_end;
@@ -112,7 +113,8 @@ class Walker {
     torque(tt, x, tau_);
     const Contact &cm = r_.contacts[contact_];
     out.head(n_) = x.tail(n_);
-    forward_dynamics(cm.model, w_.data[contact_], x.head(n_), x.tail(n_), tau_, out.tail(n_));
+    ++res_.evals;
+    forward_dynamics(cm.model, w_.data[contact_], x.head(n_), x.tail(n_), tau_, out.tail(n_), cm.dynamics);
   }
 
   void sample(double tt, const VectorXd &x) {

@@ -1,10 +1,16 @@
-// The ILC plant's closed loop (controllers/ilc_plant.py, PDPlant._integrate): fixed-step RK4 with
+// The ILC plant's trial (controllers/ilc_plant.py, PDPlant): the closed loop, fixed-step RK4 with
 // `sub` steps per sample on the pinned model, torque tau = T(t) - K [q; v] with T linear between
-// the samples of a tabulated feed-forward; the states at the samples, NaN after a blow-up.
+// the samples of a tabulated feed-forward (the states at the samples, NaN after a blow-up); the
+// check that RK4 damps the loop's fast modes along it; and what the trial records: the other
+// contact's and the fall frame's heights at the samples and the touchdown at its end.
 #pragma once
 
 #include <cmath>
+#include <complex>
 
+#include <Eigen/Eigenvalues>
+
+#include "impact.hpp"
 #include "robot.hpp"
 
 namespace pbc {
@@ -12,7 +18,7 @@ namespace pbc {
 // tb: (N+1) x nq rows of the feed-forward torques at the samples; X: (N+1) x 2nq out.
 // `single`: the one-trial blow-up test (x.x >= 1e12), else the batch's (max |x| >= 1e6).
 inline void pd_rollout(const pinocchio::Model &model, pinocchio::Data &data, const VectorXd &x0, const MatrixXd &tb, const MatrixXd &K,
-                       double t1, int sub, bool single, MatrixXd &X) {
+                       double t1, int sub, bool single, MatrixXd &X, int how) {
   const int N = static_cast<int>(tb.rows()) - 1, n = model.nq;
   const double h = t1 / (N * sub), h2 = 0.5 * h, h6 = h / 6.0;
   X.resize(N + 1, 2 * n);
@@ -23,7 +29,7 @@ inline void pd_rollout(const pinocchio::Model &model, pinocchio::Data &data, con
     tau = T;
     tau.noalias() -= K * xx;
     k.head(n) = xx.tail(n);
-    forward_dynamics(model, data, xx.head(n), xx.tail(n), tau, k.tail(n));
+    forward_dynamics(model, data, xx.head(n), xx.tail(n), tau, k.tail(n), how);
   };
   auto fine = [&](int i, VectorXd &out) {  // np.interp of the samples on the fine grid
     if (sub == 1) {
@@ -61,6 +67,60 @@ inline void pd_rollout(const pinocchio::Model &model, pinocchio::Data &data, con
       X.row(k) = x.transpose();
     }
   }
+}
+
+// Whether RK4 with step h damps every fast mode of the PD loop along the trial X ((N+1) x 2n):
+// the eigenvalues lambda of [[0, I], [-M^-1 Kq, -M^-1 Kv]] with M frozen at every `stride`-th
+// sample, each z = h lambda with |z| >= 1 amplified by |R(z)| <= decay (PDPlant._modes, _rk4_damps).
+inline bool pd_damped(const pinocchio::Model &model, pinocchio::Data &data, const MatrixXd &X, const MatrixXd &K, int stride, double h,
+                      double decay) {
+  const int n = model.nq;
+  MatrixXd A = MatrixXd::Zero(2 * n, 2 * n);
+  A.topRightCorner(n, n).setIdentity();
+  Eigen::EigenSolver<MatrixXd> es;
+  for (Eigen::Index k = 0; k < X.rows(); k += stride) {
+    const VectorXd q = X.row(k).head(n).transpose();
+    pinocchio::crba(model, data, CRef(q), pinocchio::Convention::LOCAL);
+    MatrixXd M = data.M;
+    M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
+    const MatrixXd Mi = M.inverse();
+    A.bottomLeftCorner(n, n).noalias() = -Mi * K.leftCols(n);
+    A.bottomRightCorner(n, n).noalias() = -Mi * K.rightCols(n);
+    es.compute(A, false);
+    for (Eigen::Index i = 0; i < es.eigenvalues().size(); ++i) {
+      const std::complex<double> z = h * es.eigenvalues()[i];
+      const std::complex<double> R = 1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)));
+      if (std::abs(z) >= 1.0 && !(std::abs(R) <= decay)) return false;
+    }
+  }
+  return true;
+}
+
+// What a trial records beside its states X: Z, the heights of the other contacts (then the fall
+// frame) at the samples (rows); the touchdown at t1 (impact of contact `other`), its post-impact
+// state in the new stance's view, the step (x, z) and the old stance point's lift-off rate.
+struct Trial {
+  MatrixXd X, Z;
+  VectorXd x_post;
+  double step_x = NAN, step_z = NAN, liftoff = NAN;
+  bool finite = false, valid = false;
+};
+
+inline void record_trial(const Robot &r, Work &w, int c, int other, Trial &t) {
+  const int n = r.nq;
+  t.finite = t.X.allFinite();
+  if (!t.finite) return;
+  const Points &p = r.contacts[c].points;
+  MatrixXd psi = p.P * t.X.leftCols(n).transpose();
+  psi.colwise() += p.c;
+  const MatrixXd cs = psi.array().cos().matrix(), sn = psi.array().sin().matrix();
+  t.Z.noalias() = p.B * cs;
+  t.Z.noalias() -= p.A * sn;
+  const Eigen::Index N = t.X.rows() - 1;
+  const VectorXd q = t.X.row(N).head(n).transpose(), v = t.X.row(N).tail(n).transpose();
+  const ImpactOut imp = impact(r, w, c, other, q, v);
+  t.x_post = r.to_view(other, imp.q_post, imp.v_post);
+  t.step_x = imp.step_x, t.step_z = imp.step_z, t.liftoff = imp.liftoff, t.valid = imp.valid;
 }
 
 }  // namespace pbc

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/cholesky.hpp>
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
@@ -61,12 +62,19 @@ struct Points {
   }
 };
 
-// Forward dynamics of a pinned model into `a`: Pinocchio's CRBA (local convention) and nonlinear
-// effects, then its sparse Cholesky of M. For these few joints a third faster than ABA (measured,
-// see benchmarks/bench_core.py's floor); the same accelerations to rounding.
+// How a pinned model's forward dynamics is evaluated: Pinocchio's CRBA (local or world convention)
+// and nonlinear effects, then its sparse Cholesky of M; or its ABA (local or world convention).
+// The same accelerations to rounding; pinbiped.core picks one per robot by its size, from
+// benchmarks/bench_dynamics.py (CRBA_LOCAL up to nv = 8, ABA_WORLD from 9).
+enum Dynamics { CRBA_LOCAL = 0, CRBA_WORLD = 1, ABA_LOCAL = 2, ABA_WORLD = 3 };
+
 inline void forward_dynamics(const pinocchio::Model &model, pinocchio::Data &data, const Eigen::Ref<const VectorXd> &q,
-                             const Eigen::Ref<const VectorXd> &v, const VectorXd &tau, Eigen::Ref<VectorXd> a) {
-  pinocchio::crba(model, data, q, pinocchio::Convention::LOCAL);
+                             const Eigen::Ref<const VectorXd> &v, const VectorXd &tau, Eigen::Ref<VectorXd> a, int how = CRBA_LOCAL) {
+  if (how >= ABA_LOCAL) {
+    a = pinocchio::aba(model, data, q, v, CRef(tau), how == ABA_WORLD ? pinocchio::Convention::WORLD : pinocchio::Convention::LOCAL);
+    return;
+  }
+  pinocchio::crba(model, data, q, how == CRBA_WORLD ? pinocchio::Convention::WORLD : pinocchio::Convention::LOCAL);
   pinocchio::nonLinearEffects(model, data, q, v);
   pinocchio::cholesky::decompose(model, data);
   a.noalias() = tau - data.nle;
@@ -81,6 +89,7 @@ struct Contact {
   std::vector<int> others;
   std::vector<int> ext_frame;  // the extended model's frame id of each contact (by contact index)
   bool all_actuated = true;
+  int dynamics = CRBA_LOCAL;  // a Dynamics: how the flow evaluates this model
 };
 
 struct Guard {
