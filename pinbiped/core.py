@@ -16,6 +16,7 @@ import os
 import warnings
 import weakref
 from functools import cache
+from itertools import accumulate
 from pathlib import Path
 
 import numpy as np
@@ -169,8 +170,8 @@ def compiled_walk(
         int(steps),
         int(threads),
     )
-    urdf = str(Path(biped.urdf_path).resolve())
-    trs = [_trajectory(biped, options, steps, t_max, r, urdf) for r in out]
+    urdf, meta = str(Path(biped.urdf_path).resolve()), {**options.as_meta(), "urdf": biped.urdf_path}
+    trs = [_trajectory(biped, steps, t_max, r, urdf, meta) for r in out]
     if evaluations is not None:
         evaluations.extend(r[9] for r in out)
     if controller is not None:  # the compiled law kept its own memory; the controller hears of each touchdown too
@@ -308,21 +309,23 @@ def _reason(biped, steps, t_max, why: int, a: float, b: float, c: float, law_why
     return f"no touchdown within {g.max_step_time} s of step {int(a)}"
 
 
-def _trajectory(biped, options, steps, t_max, r, urdf: str) -> Trajectory:
+def _trajectory(biped, steps, t_max, r, urdf: str, meta: dict) -> Trajectory:
     """The record of one compiled walk: its samples' columns and its events, each event's arrays
-    rows of the batch-wide blocks (views, sliced once per walk, not per event); ``urdf``: the
-    URDF's absolute path, resolved once per batch."""
+    rows of the walk's blocks (views, sliced once per walk, not per event); ``urdf``: the URDF's
+    absolute path and ``meta`` the options' record, made once per batch."""
     S, E, status, why, a, b, c, law_why = r[:8]
     n = biped.nq
     S = np.asarray(S).reshape(3 * n + 4, -1).T  # (eigenpy gives a one-column matrix as a vector)
-    E = np.asarray(E).reshape(8 * n + 10, -1).T
-    edges = np.cumsum((4, n, n, n, n, 2 * n, 2 * n, 2))
-    blocks = [E[:, lo:hi] for lo, hi in zip(edges[:-1], edges[1:])]
-    k = int(edges[-1])
-    head, tail = E[:, :4].tolist(), E[:, k : k + 4].tolist()
-    events = tuple(
-        Event(h[0], int(h[1]), int(h[2]), int(h[3]), *(blk[i] for blk in blocks), *x) for i, (h, x) in enumerate(zip(head, tail))
-    )
+    events, E = (), np.asarray(E)
+    if E.size:
+        E = E.reshape(8 * n + 10, -1).T
+        starts = list(accumulate((4, n, n, n, n, 2 * n, 2 * n, 2)))  # q_pre, v_pre, q_post, v_post, x_pre, x_post, impulse
+        blocks = [E[:, i:j] for i, j in zip(starts[:-1], starts[1:])]
+        k = starts[-1]
+        events = tuple(
+            Event(h[0], int(h[1]), int(h[2]), int(h[3]), *parts, *x)
+            for h, x, parts in zip(E[:, :4].tolist(), E[:, k : k + 4].tolist(), zip(*blocks))
+        )
     return Trajectory(
         biped,
         biped.slope,
@@ -336,6 +339,6 @@ def _trajectory(biped, options, steps, t_max, r, urdf: str) -> Trajectory:
         events,
         _STATUS[status],
         _reason(biped, steps, t_max, why, a, b, c, law_why),
-        {**options.as_meta(), "urdf": biped.urdf_path},
+        dict(meta),
         urdf=urdf,
     )

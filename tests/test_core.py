@@ -185,12 +185,75 @@ def test_ilc_plant_trials_compiled_agree(kneed):
         assert a.status == b.status and plant.sub == ref.sub
         np.testing.assert_allclose(a.y, b.y, rtol=0, atol=1e-12)
         np.testing.assert_allclose(a.dy, b.dy, rtol=0, atol=1e-10)
+        if a.status != "nan":  # the records made in C++: heights, the touchdown at t1
+            np.testing.assert_allclose(a.toe, b.toe, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(a.step, b.step, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(a.dy_post, b.dy_post, rtol=0, atol=1e-10)
+            assert abs(a.liftoff - b.liftoff) <= 1e-10
     assert a.status == "nan"
     A, B = plant.run_batch(x0, U[:2]), ref.run_batch(x0, U[:2])
     for a, b in zip(A, B):
         assert a.status == b.status
         np.testing.assert_allclose(a.y_post, b.y_post, rtol=0, atol=1e-12)
         np.testing.assert_allclose(a.dy, b.dy, rtol=0, atol=1e-10)
+
+
+@needs_core
+def test_ilc_plant_doubles_its_substeps_where_the_python_plant_does(kneed):
+    """Stiff PD gains: RK4 with one step per sample does not damp the loop's fast modes, and the
+    C++ check (Eigen's eigenvalues) doubles the substeps to the same count as the Python one
+    (numpy's), with the same trial to rounding."""
+    from pinbiped.controllers.ilc_plant import PDPlant, plant_options
+
+    plant = PDPlant(kneed, [400.0] * 5, [40.0] * 5, 0.4, 80)
+    ref = PDPlant(kneed, [400.0] * 5, [40.0] * 5, 0.4, 80, options=plant_options(0.4, 80).but(engine="python"))
+    x0 = np.array([0.0, -0.12, 0.12, -0.12, -0.12, 0.0, 2.5, 0.1, 4.5, -2.5])
+    u = np.random.default_rng(5).normal(0.0, 2.0, (81, 5))
+    a, b = plant.run(x0, u), ref.run(x0, u)
+    assert plant.sub == ref.sub > 1
+    assert a.status == b.status == "ok"
+    np.testing.assert_allclose(a.y_post, b.y_post, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.toe, b.toe, rtol=0, atol=1e-12)
+
+
+@needs_core
+def test_the_core_counts_the_python_engines_dynamics_evaluations(compass):
+    """The benchmarks' floor counts the compiled walk's dynamics evaluations: the same count as the
+    Python engine's calls of its dynamics over the same walk (same integrator and step control)."""
+    from pinbiped.dynamics import forward_dynamics
+
+    calls = [0]
+
+    def counting(*a):
+        calls[0] += 1
+        return forward_dynamics(*a)
+
+    opt = SimOptions(rtol=3e-9, atol=3e-9, record=False)
+    simulate(compass, x0=COMPASS_X0, steps=20, options=opt.but(engine="python"), dynamics=counting)
+    q, v = compass.from_view(0, COMPASS_X0)
+    evals = []
+    (tr,) = core.compiled_walk(compass, None, np.concatenate((q, v))[:, None], [0], 20, np.inf, opt, None, evaluations=evals)
+    assert tr.n_steps == 20 and evals == [calls[0]]
+    assert 100 < calls[0] / 20 < 200  # DOP853's 12 evaluations per step, about 12 steps per walking step
+
+
+@needs_core
+@pytest.mark.parametrize("name", ["compass", "bolt"])
+def test_the_aba_flow_for_large_robots_walks_the_crba_gait(name, monkeypatch):
+    """Robots of ABA_FROM_NV joints or more are walked with ABA (world convention) instead of CRBA +
+    Cholesky: forced on small robots here, the same walk to rounding."""
+    opt = SimOptions(engine="compiled")
+    crba = Biped.from_urdf(name)
+    x0 = crba.default_state()[1]
+    ref = simulate(crba, x0=x0, steps=10, options=opt)
+    monkeypatch.setattr(core, "ABA_FROM_NV", 1)
+    aba = Biped.from_urdf(name)  # packed anew, with the ABA flow
+    tr = simulate(aba, x0=x0, steps=10, options=opt)
+    assert ref.n_steps == (10 if name == "compass" else 0)  # Bolt falls from rest: the fall is compared
+    assert_same_walk(tr, ref, tol=1e-11)
+    assert len(tr.t) == len(ref.t)
+    np.testing.assert_allclose(tr.q[-1], ref.q[-1], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(tr.v[-1], ref.v[-1], rtol=0, atol=1e-9)
 
 
 # ------------------------------------------------------------------ the DGF tracker (Hao et al.)
