@@ -12,9 +12,12 @@
 - floor: what the dynamics alone cost (issue #26's yardstick). Each compiled path counts the
   dynamics evaluations it made (``compiled_walk(evaluations=...)``; the ILC trial: 4 per RK4
   step); times the C++ cost of one evaluation (``_core.dynamics_seconds``: the core's CRBA +
-  Cholesky; the world-convention CRBA and pinocchio::aba beside it, bench_dynamics.py), divided
-  by the cores the path runs on, that is the fastest
-  the path can be. ``floor.X_of_floor`` = that time / the measured time (target >= 0.7 each);
+  Cholesky, at the states of a recorded walk, or of an ILC trial, in turn; the world-convention
+  CRBA and pinocchio::aba beside it, bench_dynamics.py; and, for comparison,
+  ``dynamics_us_one_state``: one state over and over), divided by the cores the path runs on,
+  is the fastest the path can be. The cost is measured right before each timed run (this
+  machine's speed drifts), and ``floor.X_of_floor`` = that time / the run's time, the best of
+  the runs (target >= 0.7 each);
   ``floor.thread_scaling``: the batch's rate on all cores / (cores x its rate on one thread);
   ``floor.ilc_5000_of_floor``: §5's 5000 iterations' wall time / their floor (target <= 1.4).
 Run: python benchmarks/bench_core.py [--json] [--ilc-iterations 5000] [--python-ilc-iterations 200]
@@ -29,11 +32,11 @@ import sys
 import time
 
 import numpy as np
+from bench_dynamics import WAYS, dynamics_us, walk_states
 from bench_walking import best_time, post_states  # the same timing and error measure as the walking benchmark
 
 from pinbiped import Biped, SimOptions, core, simulate, simulate_batch
 
-DYNAMICS = ("crba_local", "crba_world", "aba_local", "aba_world")  # _core.dynamics_seconds' ways, in its order
 FIXED_POINT = np.array([-0.27127461798, 0.27127461798, 1.09286681058, 0.37613459353])
 X0 = FIXED_POINT + np.array([0.01, -0.01, 0.02, 0.0])
 
@@ -51,48 +54,62 @@ def compiled(biped, X, steps, opt, threads=None):
     return time.perf_counter() - t0, trs, sum(evals)
 
 
-def best_compiled(biped, X, steps, opt, repeat, threads=None):
-    runs = [compiled(biped, X, steps, opt, threads) for _ in range(repeat)]
-    return min(runs, key=lambda r: r[0])
+def evaluation_s(biped, states, calls=20000) -> float:
+    """Seconds per dynamics evaluation (the core's CRBA + Cholesky) at ``states``, best of three."""
+    return min(dynamics_us(biped, 0, states, calls) for _ in range(3)) / 1e6
 
 
-def single(biped, args):
+def paired(biped, states, X, steps, opt, repeat, cores, threads=None):
+    """Compiled walks timed ``repeat`` times, each right after its own measure of the evaluation cost
+    (this machine's speed drifts by tens of percent within a minute): the best run's (seconds,
+    trajectories, evaluations) and the best fraction of the floor, evaluations x cost / cores /
+    seconds."""
+    best, frac = None, 0.0
+    for _ in range(repeat):
+        c = evaluation_s(biped, states)
+        run = compiled(biped, X, steps, opt, threads)
+        frac = max(frac, run[2] * c / cores / run[0])
+        best = run if best is None or run[0] < best[0] else best
+    return best, frac
+
+
+def single(biped, states, args):
     ref = post_states(simulate(biped, x0=X0, steps=100, options=SimOptions(rtol=1e-13, atol=1e-13, record=False, engine="python")))
-    out = {}
-    for engine, repeat in (("compiled", args.repeat * 4), ("python", args.repeat)):
-        opt = SimOptions(rtol=args.rtol, atol=args.rtol, record=False, engine=engine)
-        t, tr = best_time(lambda opt=opt: simulate(biped, x0=X0, steps=100, options=opt), repeat)
-        out[engine] = {"steps_per_s": 100 / t, "error": float(np.abs(post_states(tr) - ref).max()), "seconds": t}
-    out["compiled"]["evaluations"] = compiled(biped, X0[None], 100, SimOptions(rtol=args.rtol, atol=args.rtol, record=False), 1)[2]
+    opt = SimOptions(rtol=args.rtol, atol=args.rtol, record=False)
+    (t, (tr,), evals), frac = paired(biped, states, X0[None], 100, opt, args.repeat * 4, 1, 1)
+    out = {"compiled": {"steps_per_s": 100 / t, "error": float(np.abs(post_states(tr) - ref).max()), "seconds": t, "evaluations": evals}}
+    out["compiled"]["of_floor"] = frac
+    t, tr = best_time(lambda: simulate(biped, x0=X0, steps=100, options=opt.but(engine="python")), args.repeat)
+    out["python"] = {"steps_per_s": 100 / t, "error": float(np.abs(post_states(tr) - ref).max())}
     out["ratio"] = out["compiled"]["steps_per_s"] / out["python"]["steps_per_s"]
     return out
 
 
-def batched(biped, args):
+def batched(biped, states, args, cores):
     rng = np.random.default_rng(0)
     X = FIXED_POINT + rng.normal(0.0, 0.005, (args.batch, 4))
     X[:, 1] = -X[:, 0]
     opt = SimOptions(rtol=args.rtol, atol=args.rtol, record=False)
     out = {}
     for key, threads in (("compiled", None), ("compiled_one_thread", 1)):
-        t, trs, evals = best_compiled(biped, X, 20, opt, 3, threads)
-        out[key] = {"robot_steps_per_s": sum(tr.n_steps for tr in trs) / t, "seconds": t, "evaluations": evals}
+        (t, trs, evals), frac = paired(biped, states, X, 20, opt, 3, cores if threads is None else 1, threads)
+        out[key] = {"robot_steps_per_s": sum(tr.n_steps for tr in trs) / t, "seconds": t, "evaluations": evals, "of_floor": frac}
     t, trs = best_time(lambda: simulate_batch(biped, None, X, steps=20, options=opt.but(engine="python")), 1)
     out["python"] = {"robot_steps_per_s": sum(tr.n_steps for tr in trs) / t}
     out["ratio"] = out["compiled"]["robot_steps_per_s"] / out["python"]["robot_steps_per_s"]
     return out
 
 
-def basin(biped, args):
+def basin(biped, states, args, cores):
     g = args.grid
     a, b = np.meshgrid(np.linspace(-0.4, -0.15, g), np.linspace(0.6, 1.8, g), indexing="ij")
     _, x = biped.default_state()
     X = np.tile(x, (g * g, 1))
     X[:, 0], X[:, 1], X[:, 2] = a.ravel(), -a.ravel(), b.ravel()
     opt = SimOptions(rtol=1e-8, atol=1e-8, record=False)
-    t, trs, evals = best_compiled(biped, X, 20, opt, 2)
+    (t, trs, evals), frac = paired(biped, states, X, 20, opt, 3, cores)
     out = {"compiled": {"points_per_s": g * g / t, "walked": sum(tr.n_steps == 20 for tr in trs), "seconds": t, "evaluations": evals}}
-    out["compiled"]["steps_taken"] = sum(tr.n_steps for tr in trs)
+    out["compiled"].update(steps_taken=sum(tr.n_steps for tr in trs), of_floor=frac)
     t, trs = best_time(lambda: simulate_batch(biped, None, X, steps=20, options=opt.but(engine="python")), 1)
     out["python"] = {"points_per_s": g * g / t, "walked": sum(tr.n_steps == 20 for tr in trs)}
     out["ratio"] = out["compiled"]["points_per_s"] / out["python"]["points_per_s"]
@@ -101,29 +118,37 @@ def basin(biped, args):
 
 
 def ilc(args):
+    """§5's learner on both plants; the compiled run's floor: its trials x 4 evaluations per RK4 step
+    x the evaluation cost at its first and its last trial's states (the cheaper of the two)."""
     from pinbiped.controllers.ilc import ILCLearner, ILCSettings
 
     biped = Biped.from_urdf("kneed_torso")
     paper = ILCSettings.paper()
     settings = ILCSettings.default(biped, law="2step", weights=paper.weights, optimizer="steepest", smooth=0.0, excite=0.0)
+
+    def trial_states(learner):
+        Q, V, _ = learner.plant.pinned(learner.current)
+        return np.ascontiguousarray(Q.T), np.ascontiguousarray(V.T)
+
     out = {}
     for engine, iterations in (("compiled", args.ilc_iterations), ("python", args.python_ilc_iterations)):
         learner = ILCLearner(biped, settings)
         learner.plant.options = learner.plant.options.but(engine=engine if engine == "python" else "auto")
-        res = learner.run(iterations)
         if engine == "compiled":
-            out["rk4_steps_per_trial"] = learner.plant.sub * learner.plant.samples
-        out[engine] = {
-            "iterations": res.iterations,
-            "trials": res.trials,
-            "wall_s": res.seconds,
-            "ms_per_trial": 1e3 * res.seconds / res.trials,
-        }
+            learner.start()
+            before = evaluation_s(biped, trial_states(learner))
+        res = learner.run(iterations)
+        out[engine] = {"iterations": res.iterations, "trials": res.trials, "wall_s": res.seconds}
+        out[engine]["ms_per_trial"] = 1e3 * res.seconds / res.trials
+        if engine == "compiled":
+            rk4 = learner.plant.sub * learner.plant.samples
+            c = min(before, evaluation_s(biped, trial_states(learner)))
+            out.update(rk4_steps_per_trial=rk4, trial_floor_ms=1e3 * 4 * rk4 * c)
     out["ratio_per_trial"] = out["python"]["ms_per_trial"] / out["compiled"]["ms_per_trial"]
     return out
 
 
-def floor(biped, res, args):
+def floor(biped, states, res, args, cores):
     """The dynamics' own cost and each path's fraction of it (see the module docstring)."""
     from pinbiped.dynamics import forward_dynamics
 
@@ -133,40 +158,31 @@ def floor(biped, res, args):
         calls[0] += 1
         return forward_dynamics(*a)
 
-    opt = SimOptions(rtol=args.rtol, atol=args.rtol, record=False, engine="python")
-    simulate(biped, x0=X0, steps=100, options=opt, dynamics=counting)
+    simulate(biped, x0=X0, steps=100, options=SimOptions(rtol=args.rtol, atol=args.rtol, record=False, engine="python"), dynamics=counting)
     per_step = calls[0] / 100
-    ext = core.extension()
-
-    def dyn(b, how=0):
-        q, v = b.from_view(*b.default_state())
-        return min(ext.dynamics_seconds(b.contacts[0].model, q, v, np.zeros(b.nq), 100000, how) for _ in range(3))
-
-    ways = {name: dyn(biped, how) for how, name in enumerate(DYNAMICS)}
-    crba = ways["crba_local"]
-    cores = min(os.cpu_count() or 1, args.batch)
-    s, b, g = res["single"]["compiled"], res["batched"], res["basin"]["compiled"]
-    per_trial = 4 * res["ilc"]["rk4_steps_per_trial"] * dyn(Biped.from_urdf("kneed_torso"))
-    i = res["ilc"]["compiled"]
-    trials_5000 = i["trials"] / max(1, i["iterations"]) * 5000
-    floor_single = 1.0 / (per_step * crba)  # steps/s on one core
-    one, many = b["compiled_one_thread"], b["compiled"]
+    ways = {name: min(dynamics_us(biped, how, states, 100000) for _ in range(3)) for how, name in enumerate(WAYS)}
+    one = (states[0][:, :1], states[1][:, :1])
+    s, b, g, i = res["single"]["compiled"], res["batched"], res["basin"]["compiled"], res["ilc"]
+    floor_single = 1.0 / (per_step * ways["crba_local"] / 1e6)  # steps/s on one core
+    trials_5000 = i["compiled"]["trials"] / max(1, i["compiled"]["iterations"]) * 5000
+    wall_5000 = i["compiled"]["wall_s"] * 5000 / max(1, i["compiled"]["iterations"])
     return {
         "dynamics_per_step": per_step,
         "dynamics_per_step_compiled": s["evaluations"] / 100,
-        "dynamics_us": {name: 1e6 * t for name, t in ways.items()},
+        "dynamics_us": ways,
+        "dynamics_us_one_state": min(dynamics_us(biped, 0, one, 100000) for _ in range(3)),
         "cores": cores,
         "floor_steps_per_s_one_core": floor_single,
-        "compiled_single_of_floor": s["evaluations"] * crba / s["seconds"],
-        "batched_of_floor": many["evaluations"] * crba / cores / many["seconds"],
-        "batched_one_thread_of_floor": one["evaluations"] * crba / one["seconds"],
-        "thread_scaling": many["robot_steps_per_s"] / (cores * one["robot_steps_per_s"]),
-        "basin_of_floor": g["evaluations"] * crba / cores / g["seconds"],
+        "compiled_single_of_floor": s["of_floor"],
+        "batched_of_floor": b["compiled"]["of_floor"],
+        "batched_one_thread_of_floor": b["compiled_one_thread"]["of_floor"],
+        "thread_scaling": b["compiled"]["robot_steps_per_s"] / (cores * b["compiled_one_thread"]["robot_steps_per_s"]),
+        "basin_of_floor": g["of_floor"],
         "basin_dynamics_per_point": g["evaluations"] / (args.grid * args.grid),
-        "ilc_trial_floor_ms": 1e3 * per_trial,
-        "ilc_of_floor": 1e3 * per_trial / i["ms_per_trial"],
-        "ilc_5000_floor_s": trials_5000 * per_trial,
-        "ilc_5000_of_floor": i["wall_s"] * 5000 / max(1, i["iterations"]) / (trials_5000 * per_trial),
+        "ilc_trial_floor_ms": i["trial_floor_ms"],
+        "ilc_of_floor": i["trial_floor_ms"] / i["compiled"]["ms_per_trial"],
+        "ilc_5000_floor_s": trials_5000 * i["trial_floor_ms"] / 1e3,
+        "ilc_5000_of_floor": wall_5000 / (trials_5000 * i["trial_floor_ms"] / 1e3),
         "best_single_ratio": floor_single / res["single"]["python"]["steps_per_s"],
         "best_batched_ratio": cores * floor_single / res["batched"]["python"]["robot_steps_per_s"],
     }
@@ -186,8 +202,11 @@ def main(argv=None):
         print("pinbiped._core is not available (pip install . builds it)", file=sys.stderr)
         return 2
     biped = Biped.from_urdf("compass")
-    res = {"single": single(biped, args), "batched": batched(biped, args), "basin": basin(biped, args), "ilc": ilc(args)}
-    res["floor"] = floor(biped, res, args)
+    states, cores = walk_states(biped), min(os.cpu_count() or 1, args.batch)
+    res = {"single": single(biped, states, args), "batched": batched(biped, states, args, cores)}
+    res["basin"] = basin(biped, states, args, cores)
+    res["ilc"] = ilc(args)
+    res["floor"] = floor(biped, states, res, args, cores)
     res["targets"] = {"single_ratio": 30, "X_of_floor": 0.7, "ilc_5000_of_floor": 1.4}
     if args.json:
         print(json.dumps(res))

@@ -5,7 +5,9 @@ CRBA (local or world convention) with the nonlinear effects and Pinocchio's spar
 or ABA (local or world convention): the same accelerations to rounding. The flow uses the local
 CRBA; this table is the evidence for that choice (issue #26: "the cheaper dynamics per model size
 chosen per robot"). Each number is the best of ``--repeat`` loops of ``--calls`` evaluations at the
-robot's default state.
+states of a
+short walk from the robot's default state (``walk_states``), visited in turn: one state evaluated
+over and over runs about a third faster than any walk can (the branch predictor learns it).
 
 Run: python benchmarks/bench_dynamics.py [ROBOT ...] [--calls N] [--repeat K] [--json]
 (ROBOT: bundled names or URDFs with their specs; default: the bundled robots)
@@ -19,22 +21,34 @@ import sys
 
 import numpy as np
 
-from pinbiped import Biped, PinbipedError, core
+from pinbiped import Biped, PinbipedError, SimOptions, core, simulate
 from pinbiped.robot import bundled_robots
 
 WAYS = ("crba_local", "crba_world", "aba_local", "aba_world")  # _core.dynamics_seconds' `how`, in order
 
 
+def walk_states(biped, steps: int = 4, t_max: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
+    """(Q, V) (nq, K), (nv, K): the states on contact 0 of a recorded walk from the robot's default
+    state (a passive walk, or its fall)."""
+    tr = simulate(biped, x0=biped.default_state()[1], steps=steps, t_max=t_max, options=SimOptions(record=True))
+    on = tr.contact == 0
+    return np.ascontiguousarray(tr.q[on].T), np.ascontiguousarray(tr.v[on].T)
+
+
+def dynamics_us(biped, how: int, states, calls: int) -> float:
+    """Microseconds per evaluation of ``how`` (a ``WAYS`` index) at ``states`` (``walk_states``)."""
+    Q, V = states
+    return 1e6 * core.extension().dynamics_seconds(biped.contacts[0].model, Q, V, np.zeros(biped.nq), calls, how)
+
+
 def measure(name: str, calls: int, repeat: int) -> dict:
     b = Biped.from_urdf(name)
-    q, v = b.from_view(*b.default_state())
+    states = walk_states(b)
     model = b.contacts[0].model
-    ext = core.extension()
-    best = dict.fromkeys(WAYS, np.inf)
+    us = dict.fromkeys(WAYS, np.inf)
     for _ in range(repeat):  # interleaved, so that a slow moment of the machine does not favour one way
         for how, w in enumerate(WAYS):
-            best[w] = min(best[w], ext.dynamics_seconds(model, q, v, np.zeros(b.nq), calls, how))
-    us = {w: 1e6 * t for w, t in best.items()}
+            us[w] = min(us[w], dynamics_us(b, how, states, calls))
     return {"robot": b.name, "nv": model.nv, "us": us, "cheapest": min(us, key=us.get)}
 
 

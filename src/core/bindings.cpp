@@ -191,17 +191,18 @@ bp::tuple plant_trials(const Robot &r, int contact, int other, const MatrixXd &x
   return bp::make_tuple(sub, rows);
 }
 
-// Seconds per forward-dynamics evaluation of `model` at (q, v, tau) in a C++ loop of `calls`, by
-// `how` (a Dynamics: the benchmarks' floor, and the choice of the cheapest per robot).
-double dynamics_seconds(const pinocchio::Model &model, const VectorXd &q, const VectorXd &v, const VectorXd &tau, int calls, int how) {
+// Seconds per forward-dynamics evaluation of `model` in a C++ loop of `calls`, by `how` (a Dynamics),
+// at the states (columns of Q, V) in turn and torque tau: the benchmarks' floor, at the states a walk
+// visits (one state over and over runs about a third faster than any walk can: bench_core.py).
+double dynamics_seconds(const pinocchio::Model &model, const MatrixXd &Q, const MatrixXd &V, const VectorXd &tau, int calls, int how) {
   pinocchio::Data data(model);
-  VectorXd a(model.nv), qq = q;
+  VectorXd a(model.nv);
+  const int K = static_cast<int>(Q.cols());
   double sink = 0;
   PyThreadState *save = PyEval_SaveThread();
   const auto t0 = std::chrono::steady_clock::now();
   for (int i = 0; i < calls; ++i) {
-    qq[0] = q[0] + 1e-9 * (i % 7);  // a fresh configuration each time
-    forward_dynamics(model, data, qq, v, tau, a, how);
+    forward_dynamics(model, data, Q.col(i % K), V.col(i % K), tau, a, how);
     sink += a[0];
   }
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
