@@ -20,7 +20,7 @@
   the runs (target >= 0.7 each);
   ``floor.thread_scaling``: the batch's rate on all cores / (cores x its rate on one thread);
   ``floor.ilc_5000_of_floor``: §5's 5000 iterations' wall time / their floor (target <= 1.4).
-Run: python benchmarks/bench_core.py [--json] [--ilc-iterations 5000] [--python-ilc-iterations 200]
+Run: python benchmarks/bench_core.py [--json | --markdown] [--ilc-iterations 5000] [--python-ilc-iterations 200]
 """
 
 from __future__ import annotations
@@ -188,6 +188,72 @@ def floor(biped, states, res, args, cores):
     }
 
 
+def machine() -> str:
+    """This run's machine, date and commit, for a table's caption."""
+    import datetime
+    import platform
+    import subprocess
+
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        commit = "unknown"
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    cpu = platform.processor() or platform.machine()
+    try:
+        cpu = next(line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, load {load:.1f}, {datetime.date.today().isoformat()}, commit {commit}"
+
+
+def markdown(res: dict, args) -> str:
+    """The README's table of the paths against their floor, from this run."""
+    s, b, g, i, f = res["single"], res["batched"], res["basin"], res["ilc"], res["floor"]
+    rows = [
+        ("single passive compass, 100 steps", f"{s['compiled']['steps_per_s']:.0f} steps/s", f["compiled_single_of_floor"], ">= 0.7"),
+        (
+            f"batched, {args.batch} robots x 20 steps, {f['cores']} threads",
+            f"{b['compiled']['robot_steps_per_s']:.0f} robot-steps/s",
+            f["batched_of_floor"],
+            ">= 0.7",
+        ),
+        (
+            "the same on one thread",
+            f"{b['compiled_one_thread']['robot_steps_per_s']:.0f} robot-steps/s",
+            f["batched_one_thread_of_floor"],
+            "",
+        ),
+        (
+            f"{args.grid} x {args.grid} basin ({g['compiled']['walked']} walk; {f['basin_dynamics_per_point']:.0f} evaluations per point)",
+            f"{g['compiled']['points_per_s']:.0f} points/s",
+            f["basin_of_floor"],
+            ">= 0.7",
+        ),
+        (
+            f"ILC trial ({i['rk4_steps_per_trial']} RK4 steps, kneed biped with torso)",
+            f"{i['compiled']['ms_per_trial']:.2f} ms",
+            f["ilc_of_floor"],
+            ">= 0.7",
+        ),
+    ]
+    lines = [
+        f"bench_core.py on {machine()}; the floor: {f['dynamics_per_step_compiled']:.1f} evaluations per compass step at "
+        f"{f['dynamics_us']['crba_local']:.2f} us (one state over and over: {f['dynamics_us_one_state']:.2f} us)",
+        "",
+        "| path | compiled | fraction of its floor | target |",
+        "|---|---|---|---|",
+    ]
+    lines += [f"| {what} | {rate} | {frac:.2f} | {target} |" for what, rate, frac, target in rows]
+    wall = i["compiled"]["wall_s"] * 5000 / i["compiled"]["iterations"]
+    lines.append(
+        f"| §5's 5000 ILC iterations ({i['compiled']['trials']} trials) | {wall:.1f} s "
+        f"| {f['ilc_5000_of_floor']:.2f}x its floor of {f['ilc_5000_floor_s']:.1f} s | <= 1.4x |"
+    )
+    lines.append(f"| thread scaling of the batch | {f['thread_scaling']:.2f} | | |")
+    return "\n".join(lines)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rtol", type=float, default=3e-9, help="adaptive tolerance of the timed walks (error <= 1e-8)")
@@ -197,6 +263,7 @@ def main(argv=None):
     ap.add_argument("--ilc-iterations", type=int, default=5000)
     ap.add_argument("--python-ilc-iterations", type=int, default=200, help="iterations timed on the Python plant (per-trial time)")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--markdown", action="store_true", help="print the README's table from this run")
     args = ap.parse_args(argv)
     if not core.available():
         print("pinbiped._core is not available (pip install . builds it)", file=sys.stderr)
@@ -210,6 +277,9 @@ def main(argv=None):
     res["targets"] = {"single_ratio": 30, "X_of_floor": 0.7, "ilc_5000_of_floor": 1.4}
     if args.json:
         print(json.dumps(res))
+        return 0
+    if args.markdown:
+        print(markdown(res, args))
         return 0
     s, b, g, i, f = res["single"], res["batched"], res["basin"], res["ilc"], res["floor"]
     print(
