@@ -3,11 +3,12 @@ can evaluate it (``_core.dynamics_seconds``), per robot.
 
 CRBA (local or world convention) with the nonlinear effects and Pinocchio's sparse Cholesky of M,
 or ABA (local or world convention): the same accelerations to rounding. The flow uses the local
-CRBA; this table is the evidence for that choice (issue #26: "the cheaper dynamics per model size
-chosen per robot"). Each number is the best of ``--repeat`` loops of ``--calls`` evaluations at the
-states of a
-short walk from the robot's default state (``walk_states``), visited in turn: one state evaluated
-over and over runs about a third faster than any walk can (the branch predictor learns it).
+CRBA below ``pinbiped.core.ABA_FROM_NV`` joints and the world ABA from there; this table is the
+evidence for that choice (issue #26: "the cheaper dynamics per model size chosen per robot").
+Each number is the best of ``--repeat`` loops of ``--calls`` evaluations at the states of a short
+walk from the robot's default state (``walk_states``), visited in turn (one state over and over
+costs the same within this machine's noise: bench_core's ``dynamics_us_one_state``); the four
+ways are measured in turn, so that a slow moment of the machine does not favour one.
 
 Run: python benchmarks/bench_dynamics.py [ROBOT ...] [--calls N] [--repeat K] [--json]
 (ROBOT: bundled names or URDFs with their specs; default: the bundled robots)

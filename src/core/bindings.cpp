@@ -193,7 +193,7 @@ bp::tuple plant_trials(const Robot &r, int contact, int other, const MatrixXd &x
 
 // Seconds per forward-dynamics evaluation of `model` in a C++ loop of `calls`, by `how` (a Dynamics),
 // at the states (columns of Q, V) in turn and torque tau: the benchmarks' floor, at the states a walk
-// visits (one state over and over runs about a third faster than any walk can: bench_core.py).
+// visits.
 double dynamics_seconds(const pinocchio::Model &model, const MatrixXd &Q, const MatrixXd &V, const VectorXd &tau, int calls, int how) {
   pinocchio::Data data(model);
   VectorXd a(model.nv);
