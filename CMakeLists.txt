@@ -21,7 +21,7 @@ find_package(pinocchio REQUIRED CONFIG)
 find_package(eigenpy REQUIRED CONFIG)
 find_package(Threads REQUIRED)
 
-Python3_add_library(_core MODULE WITH_SOABI src/core/bindings.cpp)
+Python3_add_library(_core MODULE WITH_SOABI src/core/bindings.cpp src/core/plant.cpp)
 target_include_directories(_core PRIVATE src/core)
 target_compile_definitions(_core PRIVATE PINBIPED_PIN_VERSION="${pinocchio_VERSION}")
 target_link_libraries(_core PRIVATE pinocchio::pinocchio_default eigenpy::eigenpy Threads::Threads)

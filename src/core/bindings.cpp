@@ -6,11 +6,9 @@
 #include <eigenpy/eigenpy.hpp>
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <memory>
-#include <thread>
 
 #include <pinocchio/algorithm/aba.hpp>
 
@@ -20,6 +18,7 @@
 #include "engine.hpp"
 #include "plant.hpp"
 #include "robot.hpp"
+#include "spread.hpp"
 
 namespace bp = boost::python;
 using namespace pbc;
@@ -80,22 +79,6 @@ std::shared_ptr<Tableau> dop853_tableau(const MatrixXd &A, const VectorXd &b, co
 MatrixXd rows(const std::vector<double> &v, int width, int n) {
   if (n == 0) return MatrixXd(width, 0);
   return Eigen::Map<const MatrixXd>(v.data(), width, n);
-}
-
-// Run job(b, work) for b in [0, B) on `threads` threads (the calling one among them), each with its
-// own Pinocchio data; called with the GIL released.
-template <class Job>
-void spread(const Robot &r, int B, int threads, Job &&job) {
-  const int T = std::max(1, std::min(threads, B));
-  std::atomic<int> next{0};
-  auto worker = [&]() {
-    Work w(r);
-    for (int b = next++; b < B; b = next++) job(b, w);
-  };
-  std::vector<std::thread> pool;
-  for (int i = 1; i < T; ++i) pool.emplace_back(worker);
-  worker();
-  for (auto &th : pool) th.join();
 }
 
 // Walk robots from pinned states X0 (columns) on stance contacts `contacts`, `threads` at a time.
@@ -160,30 +143,16 @@ std::shared_ptr<DGFLaw> dgf_law(const std::shared_ptr<DGFTable> &table, const Ma
   return law;
 }
 
-// The ILC plant's trials (PDPlant._trials): from pinned states x0 (columns) with feed-forward tables
-// `tbs` ((N+1) x nq each), `sub` RK4 steps per sample, doubled (up to max_sub) until RK4 damps the
-// first trial's fast modes (pd_damped: `decay`, every `stride`-th sample), then each trial's
-// records. (sub, [(X, Z, x_post, step_x, step_z, liftoff, valid, finite)]).
-bp::tuple plant_trials(const Robot &r, int contact, int other, const MatrixXd &x0, const bp::list &tbs, const MatrixXd &K, double t1,
-                       int sub, int max_sub, bool single, double decay, int stride, int threads) {
-  const int B = static_cast<int>(x0.cols()), n = r.nq;
-  std::vector<MatrixXd> tb(B);
-  for (int b = 0; b < B; ++b) tb[b] = bp::extract<MatrixXd>(tbs[b]);
-  const pinocchio::Model &model = r.contacts[contact].model;
-  std::vector<Trial> out(B);
+// The ILC plant's trials (PDPlant._trials, see plant.hpp): (sub, [(X, Z, x_post, step_x, step_z,
+// liftoff, valid, finite)]).
+bp::tuple plant_trials_py(const Robot &r, int contact, int other, const MatrixXd &x0, const bp::list &tbs, const MatrixXd &K, double t1,
+                          int sub, int max_sub, bool single, double decay, int stride, int threads) {
+  std::vector<MatrixXd> tb(x0.cols());
+  for (std::size_t b = 0; b < tb.size(); ++b) tb[b] = bp::extract<MatrixXd>(tbs[b]);
+  std::vector<Trial> out;
   {
     PyThreadState *save = PyEval_SaveThread();  // the trials touch no Python object
-    while (true) {
-      spread(r, B, threads, [&](int b, Work &w) { pd_rollout(model, w.data[contact], x0.col(b), tb[b], K, t1, sub, single, out[b].X, r.contacts[contact].dynamics);
-      });
-      if (sub >= max_sub) break;
-      const MatrixXd &X = out[0].X;
-      pinocchio::Data data(model);
-      const double h = t1 / ((X.rows() - 1) * sub);
-      if (X.rightCols(n).allFinite() && pd_damped(model, data, X, K, stride, h, decay)) break;
-      sub = std::min(2 * sub, max_sub);
-    }
-    spread(r, B, threads, [&](int b, Work &w) { record_trial(r, w, contact, other, out[b]); });
+    sub = plant_trials(r, contact, other, x0, tb, K, t1, sub, max_sub, single, decay, stride, threads, out);
     PyEval_RestoreThread(save);
   }
   bp::list rows;
@@ -233,6 +202,6 @@ BOOST_PYTHON_MODULE(_core) {
   bp::def("dgf_law", &dgf_law);
   bp::scope().attr("dgf_max_state") = DGF_NMAX;
   bp::def("walk", &walk);
-  bp::def("plant_trials", &plant_trials);
+  bp::def("plant_trials", &plant_trials_py);
   bp::def("dynamics_seconds", &dynamics_seconds);
 }

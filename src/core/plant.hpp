@@ -2,99 +2,15 @@
 // `sub` steps per sample on the pinned model, torque tau = T(t) - K [q; v] with T linear between
 // the samples of a tabulated feed-forward (the states at the samples, NaN after a blow-up); the
 // check that RK4 damps the loop's fast modes along it; and what the trial records: the other
-// contact's and the fall frame's heights at the samples and the touchdown at its end.
+// contact's and the fall frame's heights at the samples and the touchdown at its end. Compiled in
+// its own translation unit (plant.cpp: Eigen's eigenvalue solver stays out of bindings.cpp).
 #pragma once
 
-#include <cmath>
-#include <complex>
+#include <vector>
 
-#include <Eigen/Eigenvalues>
-
-#include "impact.hpp"
 #include "robot.hpp"
 
 namespace pbc {
-
-// tb: (N+1) x nq rows of the feed-forward torques at the samples; X: (N+1) x 2nq out.
-// `single`: the one-trial blow-up test (x.x >= 1e12), else the batch's (max |x| >= 1e6).
-inline void pd_rollout(const pinocchio::Model &model, pinocchio::Data &data, const VectorXd &x0, const MatrixXd &tb, const MatrixXd &K,
-                       double t1, int sub, bool single, MatrixXd &X, int how) {
-  const int N = static_cast<int>(tb.rows()) - 1, n = model.nq;
-  const double h = t1 / (N * sub), h2 = 0.5 * h, h6 = h / 6.0;
-  X.resize(N + 1, 2 * n);
-  X.row(0) = x0.transpose();
-  VectorXd x = x0, xs(2 * n), tau(n), T0(n), T1(n), TM(n), slope(n);
-  VectorXd k1(2 * n), k2(2 * n), k3(2 * n), k4(2 * n);
-  auto f = [&](const VectorXd &xx, const VectorXd &T, VectorXd &k) {
-    tau = T;
-    tau.noalias() -= K * xx;
-    k.head(n) = xx.tail(n);
-    forward_dynamics(model, data, xx.head(n), xx.tail(n), tau, k.tail(n), how);
-  };
-  auto fine = [&](int i, VectorXd &out) {  // np.interp of the samples on the fine grid
-    if (sub == 1) {
-      out = tb.row(i).transpose();
-      return;
-    }
-    const double s = static_cast<double>(i) / sub;
-    const int j = std::min(static_cast<int>(std::floor(s)), N);
-    if (j >= N) {
-      out = tb.row(N).transpose();
-      return;
-    }
-    slope = (tb.row(j + 1) - tb.row(j)).transpose();  // / (xp[j+1] - xp[j]) = 1
-    out = slope * (s - j) + tb.row(j).transpose();
-  };
-  for (int i = 0; i < N * sub; ++i) {
-    fine(i, T0);
-    fine(i + 1, T1);
-    TM = 0.5 * (T0 + T1);
-    f(x, T0, k1);
-    xs = x + h2 * k1;
-    f(xs, TM, k2);
-    xs = x + h2 * k2;
-    f(xs, TM, k3);
-    xs = x + h * k3;
-    f(xs, T1, k4);
-    x = x + h6 * (k1 + 2.0 * (k2 + k3) + k4);
-    if ((i + 1) % sub == 0) {
-      const int k = (i + 1) / sub;
-      const bool ok = single ? x.dot(x) < 1e12 : x.cwiseAbs().maxCoeff() < 1e6;
-      if (!ok) {
-        X.bottomRows(N + 1 - k).setConstant(NAN);
-        return;
-      }
-      X.row(k) = x.transpose();
-    }
-  }
-}
-
-// Whether RK4 with step h damps every fast mode of the PD loop along the trial X ((N+1) x 2n):
-// the eigenvalues lambda of [[0, I], [-M^-1 Kq, -M^-1 Kv]] with M frozen at every `stride`-th
-// sample, each z = h lambda with |z| >= 1 amplified by |R(z)| <= decay (PDPlant._modes, _rk4_damps).
-inline bool pd_damped(const pinocchio::Model &model, pinocchio::Data &data, const MatrixXd &X, const MatrixXd &K, int stride, double h,
-                      double decay) {
-  const int n = model.nq;
-  MatrixXd A = MatrixXd::Zero(2 * n, 2 * n);
-  A.topRightCorner(n, n).setIdentity();
-  Eigen::EigenSolver<MatrixXd> es;
-  for (Eigen::Index k = 0; k < X.rows(); k += stride) {
-    const VectorXd q = X.row(k).head(n).transpose();
-    pinocchio::crba(model, data, CRef(q), pinocchio::Convention::LOCAL);
-    MatrixXd M = data.M;
-    M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
-    const MatrixXd Mi = M.inverse();
-    A.bottomLeftCorner(n, n).noalias() = -Mi * K.leftCols(n);
-    A.bottomRightCorner(n, n).noalias() = -Mi * K.rightCols(n);
-    es.compute(A, false);
-    for (Eigen::Index i = 0; i < es.eigenvalues().size(); ++i) {
-      const std::complex<double> z = h * es.eigenvalues()[i];
-      const std::complex<double> R = 1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)));
-      if (std::abs(z) >= 1.0 && !(std::abs(R) <= decay)) return false;
-    }
-  }
-  return true;
-}
 
 // What a trial records beside its states X: Z, the heights of the other contacts (then the fall
 // frame) at the samples (rows); the touchdown at t1 (impact of contact `other`), its post-impact
@@ -106,21 +22,11 @@ struct Trial {
   bool finite = false, valid = false;
 };
 
-inline void record_trial(const Robot &r, Work &w, int c, int other, Trial &t) {
-  const int n = r.nq;
-  t.finite = t.X.allFinite();
-  if (!t.finite) return;
-  const Points &p = r.contacts[c].points;
-  MatrixXd psi = p.P * t.X.leftCols(n).transpose();
-  psi.colwise() += p.c;
-  const MatrixXd cs = psi.array().cos().matrix(), sn = psi.array().sin().matrix();
-  t.Z.noalias() = p.B * cs;
-  t.Z.noalias() -= p.A * sn;
-  const Eigen::Index N = t.X.rows() - 1;
-  const VectorXd q = t.X.row(N).head(n).transpose(), v = t.X.row(N).tail(n).transpose();
-  const ImpactOut imp = impact(r, w, c, other, q, v);
-  t.x_post = r.to_view(other, imp.q_post, imp.v_post);
-  t.step_x = imp.step_x, t.step_z = imp.step_z, t.liftoff = imp.liftoff, t.valid = imp.valid;
-}
+// The trials from pinned states x0 (columns) with feed-forward tables tb ((N+1) x nq each): `sub` RK4
+// steps per sample, doubled (up to max_sub) until RK4 damps the first trial's fast modes (|R(h
+// lambda)| <= decay, M frozen every `stride`-th sample; ilc_plant.PDPlant._substeps), then each
+// trial's records, on `threads` threads; `single`: the one-trial blow-up test. Returns the sub used.
+int plant_trials(const Robot &r, int contact, int other, const MatrixXd &x0, const std::vector<MatrixXd> &tb, const MatrixXd &K, double t1,
+                 int sub, int max_sub, bool single, double decay, int stride, int threads, std::vector<Trial> &out);
 
 }  // namespace pbc
