@@ -155,7 +155,7 @@ def compiled_walk(
         return None
     core = extension()
     threads = min(threads or _cores(), X.shape[1])
-    out = core.walk(
+    S, E, info, whys = core.walk(
         _robot(biped),
         _tableau(options.method),
         law,
@@ -170,10 +170,19 @@ def compiled_walk(
         int(steps),
         int(threads),
     )
+    n = biped.nq
+    S = np.asarray(S).reshape(3 * n + 4, -1).T  # rows: every robot's samples, robot by robot
+    E = np.asarray(E).reshape(8 * n + 10, -1).T  # (eigenpy gives a one-column matrix as a vector)
+    info = np.asarray(info).reshape(-1, 8)
+    law_why = dict(whys)
     urdf, meta = str(Path(biped.urdf_path).resolve()), {**options.as_meta(), "urdf": biped.urdf_path}
-    trs = [_trajectory(biped, steps, t_max, r, urdf, meta) for r in out]
+    s_end, e_end = np.cumsum(info[:, 6]).astype(int).tolist(), np.cumsum(info[:, 7]).astype(int).tolist()
+    trs = []
+    for b, row in enumerate(info.tolist()):
+        S_b, E_b = S[s_end[b] - int(row[6]) : s_end[b]], E[e_end[b] - int(row[7]) : e_end[b]]
+        trs.append(_trajectory(biped, steps, t_max, S_b, E_b, row, law_why.get(b, ""), urdf, meta))
     if evaluations is not None:
-        evaluations.extend(r[9] for r in out)
+        evaluations.extend(int(e) for e in info[:, 5])
     if controller is not None:  # the compiled law kept its own memory; the controller hears of each touchdown too
         for b, tr in enumerate(trs):
             for event in tr.events:
@@ -309,16 +318,16 @@ def _reason(biped, steps, t_max, why: int, a: float, b: float, c: float, law_why
     return f"no touchdown within {g.max_step_time} s of step {int(a)}"
 
 
-def _trajectory(biped, steps, t_max, r, urdf: str, meta: dict) -> Trajectory:
-    """The record of one compiled walk: its samples' columns and its events, each event's arrays
-    rows of the walk's blocks (views, sliced once per walk, not per event); ``urdf``: the URDF's
-    absolute path and ``meta`` the options' record, made once per batch."""
-    S, E, status, why, a, b, c, law_why = r[:8]
+def _trajectory(biped, steps, t_max, S, E, row, law_why: str, urdf: str, meta: dict) -> Trajectory:
+    """The record of one compiled walk from its rows of the batch's samples S and events E and its
+    row of ``info`` (status, why, three values, ...): the samples' columns, and the events, each
+    event's arrays rows of this walk's own blocks (sliced once per walk, not per event); ``urdf``:
+    the URDF's absolute path and ``meta`` the options' record, made once per batch."""
+    status, why, a, b, c = int(row[0]), int(row[1]), row[2], row[3], row[4]
     n = biped.nq
-    S = np.asarray(S).reshape(3 * n + 4, -1).T  # (eigenpy gives a one-column matrix as a vector)
-    events, E = (), np.asarray(E)
-    if E.size:
-        E = E.reshape(8 * n + 10, -1).T
+    events = ()
+    if len(E):
+        E = E.copy()  # this walk's own array: its events' rows are views of it, not of the batch's
         starts = list(accumulate((4, n, n, n, n, 2 * n, 2 * n, 2)))  # q_pre, v_pre, q_post, v_post, x_pre, x_post, impulse
         blocks = [E[:, i:j] for i, j in zip(starts[:-1], starts[1:])]
         k = starts[-1]

@@ -76,14 +76,13 @@ std::shared_ptr<Tableau> dop853_tableau(const MatrixXd &A, const VectorXd &b, co
   return m;
 }
 
-MatrixXd rows(const std::vector<double> &v, int width, int n) {
-  if (n == 0) return MatrixXd(width, 0);
-  return Eigen::Map<const MatrixXd>(v.data(), width, n);
-}
-
 // Walk robots from pinned states X0 (columns) on stance contacts `contacts`, `threads` at a time.
-bp::list walk(const Robot &r, const Tableau &m, bp::object law_obj, const MatrixXd &X0, const bp::object &contacts, bool record,
-              double dt, double rtol, double atol, double max_step, double t_max, int steps, int threads) {
+// The batch's records in four pieces, so that Python converts four objects, not three per robot:
+// the samples of every robot side by side (columns: t, q, v, tau, contact, step, stance_x), the
+// events likewise (see Walker::reset), per robot a row (status, why, its three values, dynamics
+// evaluations, samples, events), and the law's reasons [(robot, text)] where there is one.
+bp::tuple walk(const Robot &r, const Tableau &m, bp::object law_obj, const MatrixXd &X0, const bp::object &contacts, bool record,
+               double dt, double rtol, double atol, double max_step, double t_max, int steps, int threads) {
   const Law *law = nullptr;
   if (!law_obj.is_none()) law = bp::extract<const Law *>(law_obj);
   Options o;
@@ -98,12 +97,20 @@ bp::list walk(const Robot &r, const Tableau &m, bp::object law_obj, const Matrix
     PyEval_RestoreThread(save);
   }
   const int n = r.nq, width_s = 3 * n + 4, width_e = 4 + 8 * n + 6;
-  bp::list out;
-  for (const Result &x : res) {
-    out.append(bp::make_tuple(rows(x.samples, width_s, x.n_samples), rows(x.events, width_e, x.n_events), x.status, x.why, x.val[0],
-                              x.val[1], x.val[2], x.law_why, x.x_end, x.evals));
+  Eigen::Index ns = 0, ne = 0;
+  for (const Result &x : res) ns += x.n_samples, ne += x.n_events;
+  MatrixXd S(width_s, ns), E(width_e, ne), info(B, 8);
+  Eigen::Index is = 0, ie = 0;
+  bp::list whys;
+  for (int b = 0; b < B; ++b) {
+    const Result &x = res[b];
+    S.middleCols(is, x.n_samples) = Eigen::Map<const MatrixXd>(x.samples.data(), width_s, x.n_samples);
+    E.middleCols(ie, x.n_events) = Eigen::Map<const MatrixXd>(x.events.data(), width_e, x.n_events);
+    is += x.n_samples, ie += x.n_events;
+    info.row(b) << x.status, x.why, x.val[0], x.val[1], x.val[2], static_cast<double>(x.evals), x.n_samples, x.n_events;
+    if (!x.law_why.empty()) whys.append(bp::make_tuple(b, x.law_why));
   }
-  return out;
+  return bp::make_tuple(S, E, info, whys);
 }
 
 std::shared_ptr<VPDWLaw> vpdw_law(const MatrixXd &params, const bp::list &B, const bp::list &cH, const bp::list &cH0, double Mg) {

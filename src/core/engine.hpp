@@ -36,7 +36,6 @@ struct Result {
   long evals = 0;  // dynamics evaluations (the flow's), for the benchmarks' floor
   double val[3] = {0, 0, 0};
   std::string law_why;
-  VectorXd x_end;
 };
 
 class Walker {
@@ -60,7 +59,6 @@ class Walker {
       for (int i = 0; same && i < 2 * n_; ++i) same = last[1 + i] == X_[i];
       if (!same) sample(t_, X_);
     }
-    res_.x_end = X_;
     return std::move(res_);
   }
 
