@@ -1,12 +1,18 @@
 """Basin of attraction of the passive compass on a G x G grid of initial states (θ_stance, θ̇_stance
 after an impact; does it walk 20 steps?): points per second with the local sweep backend (batched
 chunks on all cores) vs the same points one at a time through ``simulate``. Target: >= 20x.
+
+Also the sweep's fraction of the dynamics' floor (issue #26, as bench_core.py measures it): the
+dynamics evaluations the same points take (counted by the core, untimed) x one evaluation's cost
+at a walk's states (measured right before the sweep) / the cores, against the sweep's wall time,
+which includes starting the worker processes and writing the results.
 Run: python benchmarks/bench_basin.py [--grid 64] [--json]"""
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import sys
 import tempfile
@@ -14,9 +20,26 @@ import time
 from pathlib import Path
 
 import numpy as np
+from bench_dynamics import dynamics_us, walk_states
 
-from pinbiped import Biped, SimOptions, simulate
+from pinbiped import Biped, SimOptions, core, simulate
 from pinbiped.sweep import load_results, parse_sweep, run_sweep
+
+
+def basin_evaluations(biped, g: int) -> int:
+    """The dynamics evaluations of the sweep's points (compiled, counted by the core)."""
+    a, b = np.meshgrid(np.linspace(-0.4, -0.15, g), np.linspace(0.6, 1.8, g), indexing="ij")
+    _, x = biped.default_state()
+    X = np.tile(x, (g * g, 1))
+    X[:, 0], X[:, 1], X[:, 2] = a.ravel(), -a.ravel(), b.ravel()
+    n = biped.nq
+    P = np.empty((2 * n, len(X)))
+    for i, xi in enumerate(X):
+        P[:n, i], P[n:, i] = biped.from_view(0, xi)
+    evals = []
+    opt = SimOptions(rtol=1e-8, atol=1e-8, record=False)
+    core.compiled_walk(biped, None, P, np.zeros(len(X), int), 20, np.inf, opt, None, evaluations=evals)
+    return sum(evals)
 
 
 def main(argv=None):
@@ -37,13 +60,17 @@ def main(argv=None):
             "tie": {"x0.1": ["x0.0", -1.0]},
         }
     )
+    biped = Biped.from_urdf("compass")
+    evals = basin_evaluations(biped, g)
+    states = walk_states(biped)
+    cost = min(dynamics_us(biped, 0, states, 20000) for _ in range(3)) / 1e6
     out = Path(tempfile.mkdtemp()) / "basin"
     t0 = time.perf_counter()
     run_sweep(spec, out, progress=not args.json)
     t_sweep = time.perf_counter() - t0
     rows = load_results(out).to_pylist()
     walked = sum(r["walked"] for r in rows)
-    biped = Biped.from_urdf("compass")
+    cores = os.cpu_count() or 1
     rng = np.random.default_rng(0)
     pts = [{k[2:]: v for k, v in rows[i].items() if k.startswith("p:")} for i in rng.choice(len(rows), args.serial_sample, replace=False)]
     t0 = time.perf_counter()
@@ -61,13 +88,16 @@ def main(argv=None):
         "serial_points_per_s": 1 / t_serial,
         "ratio": (len(rows) / t_sweep) * t_serial,
         "target_ratio": 20,
+        "evaluations": evals,
+        "of_floor": evals * cost / cores / t_sweep,
     }
     if args.json:
         print(json.dumps(res))
     else:
         print(
             f"{g}x{g} basin: {walked} of {len(rows)} walk 20 steps; sweep {res['sweep_points_per_s']:.0f} pt/s, "
-            f"one at a time {res['serial_points_per_s']:.1f} pt/s: ratio {res['ratio']:.1f}x (target 20x)"
+            f"one at a time {res['serial_points_per_s']:.1f} pt/s: ratio {res['ratio']:.1f}x (target 20x); "
+            f"{res['of_floor']:.2f} of the dynamics' floor ({evals} evaluations on {cores} cores)"
         )
     return 0
 
