@@ -6,7 +6,10 @@ straightforward per-sample Python loop of the same plant (paper coordinates conv
 RK4 stage, as one would first write it), and one trial vs a batch of trials (threads across the
 trials on the compiled core, one ``abaInParallel`` call per stage on the Python plant: what the
 default learner's Jacobian runs), and the default learner
-to convergence. Target (issue 6): 5000 iterations <= 120 s on 2 cores.
+to convergence. Target (issue 6): 5000 iterations <= 120 s on 2 cores. And the run against the
+dynamics' floor (issue #26, as bench_core.py measures it): its trials x 4 evaluations per RK4 step
+x one evaluation's cost at the run's first and last trials' states (the cheaper), against the
+run's wall time; target <= 1.4x.
 Run: python benchmarks/bench_ilc.py [--iterations N] [--law 2step|3step] [--json]"""
 
 from __future__ import annotations
@@ -17,9 +20,17 @@ import sys
 import time
 
 import numpy as np
+from bench_dynamics import dynamics_us
 
 from pinbiped import Biped
 from pinbiped.controllers.ilc import ILCLearner, ILCSettings
+
+
+def evaluation_s(learner: ILCLearner) -> float:
+    """Seconds per dynamics evaluation at the states of the learner's current trial, best of three."""
+    Q, V, _ = learner.plant.pinned(learner.current)
+    states = (np.ascontiguousarray(Q.T), np.ascontiguousarray(V.T))
+    return min(dynamics_us(learner.biped, 0, states, 20000) for _ in range(3)) / 1e6
 
 
 def naive_trial(biped: Biped, settings: ILCSettings, ubar: np.ndarray) -> np.ndarray:
@@ -77,7 +88,11 @@ def main() -> int:
     t_batch = (time.perf_counter() - t0) / len(U)
     lm = ILCLearner(biped, ILCSettings.default(biped)).run(1000)  # broyden: trials to a walking gait
     full = ILCLearner(biped, ILCSettings.default(biped, optimizer="lm")).run(1000)  # probes every iteration
+    learner.start()
+    before = evaluation_s(learner)
     res = learner.run(args.iterations)
+    cost = min(before, evaluation_s(learner))
+    floor_s = res.trials * 4 * learner.plant.sub * learner.plant.samples * cost
     doc = {
         "iterations": res.iterations,
         "law": args.law,
@@ -96,6 +111,9 @@ def main() -> int:
         "lm": {"status": full.status, "iterations": full.iterations, "trials": full.trials, "wall_s": full.seconds},
         "trials_ratio_lm_over_broyden": full.trials / lm.trials,
         "target_s": 120.0,
+        "floor_s": floor_s,
+        "of_floor": res.seconds / floor_s,
+        "target_of_floor": 1.4,
         "final_cost": res.cost_history[-1],
     }
     if args.json:
@@ -104,7 +122,7 @@ def main() -> int:
     else:
         print(
             f"{res.iterations} iterations ({args.law}, {res.trials} trials of {settings.samples} RK4 steps): {res.seconds:.1f} s "
-            f"(target 120 s), status {res.status}\n"
+            f"(target 120 s), status {res.status}; {res.seconds / floor_s:.2f}x the dynamics' floor of {floor_s:.1f} s (target 1.4x)\n"
             f"one trial: {1e3 * t_trial:.2f} ms; per-sample Python loop {1e3 * t_naive:.2f} ms; ratio {t_naive / t_trial:.1f}x "
             f"(same outputs to {agree:.1e} rad); in a batch of {len(U)} {1e3 * t_batch:.2f} ms per trial "
             f"({t_trial / t_batch:.1f}x)\n"

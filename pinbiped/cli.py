@@ -1289,14 +1289,15 @@ def _continue(args, family, name: str, p0: float, p1: float, out, png) -> int:
     files = []
     if out is not None:
         import pyarrow as pa
-        import pyarrow.parquet as pq
 
-        items = [(out / "points.parquet", lambda f: pq.write_table(pa.Table.from_pylist(rows), f))]
+        from .sweep_store import parquet_bytes
+
+        items = [(out / "points.parquet", lambda f: f.write(parquet_bytes(pa.Table.from_pylist(rows))))]
         items.append((out / "diagram.json", lambda f: f.write(json.dumps(_finite(doc), indent=1).encode())))
         if brute is not None:
             cols = ["param", "step_period"] + [f"x{i}" for i in range(brute.shape[1] - 2)]
             table = pa.table({c: brute[:, i] for i, c in enumerate(cols)}) if len(brute) else pa.table({c: [] for c in cols})
-            items.append((out / "brute.parquet", lambda f, table=table: pq.write_table(table, f)))
+            items.append((out / "brute.parquet", lambda f, table=table: f.write(parquet_bytes(table))))
         files += [str(p) for p in write_all_atomically(items)]
     if png is not None:
         from .viz.plots import bifurcation_diagram

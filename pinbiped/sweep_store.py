@@ -66,14 +66,29 @@ def part_path(out: Path, chunk_id: int) -> Path:
     return Path(out) / f"part-{chunk_id:06d}.parquet"
 
 
+def parquet_bytes(table, **options) -> bytes:
+    """``table`` as a Parquet file's bytes (``options``: ``pyarrow.parquet.write_table``'s). Written
+    to memory, not into the target's file: a Ctrl-C inside pyarrow's writer leaves it open, and its
+    finaliser then writes to that file after it was closed ("Exception ignored in
+    ParquetWriter.__del__ ... write to closed file" under the interrupted line, a sweep storm found);
+    in memory that late close writes to a buffer nobody reads."""
+    import io
+
+    import pyarrow.parquet as pq
+
+    buf = io.BytesIO()
+    pq.write_table(table, buf, **options)
+    return buf.getvalue()
+
+
 def write_part(out, spec: SweepSpec, chunk_id: int, rows: list[dict]) -> Path:
     """Write one finished chunk (the sweep's schema whatever the rows hold)."""
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
     table = pa.Table.from_pylist(rows, schema=schema(spec.axes, _part_metadata(spec)))
     final = part_path(out, chunk_id)
-    write_atomically(final, lambda f: pq.write_table(table, f, write_page_checksum=True))  # CRCs: a flipped bit is found on resume
+    data = parquet_bytes(table, write_page_checksum=True)  # CRCs: a flipped bit is found on resume
+    write_atomically(final, lambda f: f.write(data))
     return final
 
 
