@@ -257,3 +257,35 @@ def test_an_interrupted_continuation_resumes(files):
     a, b = json.loads(done.stdout), json.loads(whole.stdout)
     a.pop("files"), b.pop("files")
     assert a == b
+
+
+def test_a_ctrl_c_inside_the_parquet_writer_leaves_nothing_to_print_later(tmp_path, monkeypatch):
+    """A Ctrl-C while pyarrow closes a sweep part (CI's storm caught it): the part is not written,
+    and the writer left open must not write, when it is collected, to a file already closed
+    ("Exception ignored in ParquetWriter.__del__ ... write to closed file" after the one line)."""
+    import gc
+
+    import pyarrow.parquet as pq
+
+    from pinbiped.sweep import evaluate_chunk, parse_sweep
+    from pinbiped.sweep_store import part_path, write_part
+
+    spec = parse_sweep({"robot": "compass", "steps": 2, "chunk": 2, "axes": {"x0.0": [-0.3, -0.25, 2]}})
+    rows = evaluate_chunk(spec, 0, list(spec.chunks())[0][1])
+    close = pq.ParquetWriter.close
+    calls = []
+
+    def interrupted_once(self):
+        calls.append(1)
+        if len(calls) == 1:
+            raise KeyboardInterrupt
+        return close(self)
+
+    monkeypatch.setattr(pq.ParquetWriter, "close", interrupted_once)
+    unraisable = []
+    monkeypatch.setattr(sys, "unraisablehook", unraisable.append)
+    with pytest.raises(KeyboardInterrupt):
+        write_part(tmp_path, spec, 0, rows)
+    gc.collect()
+    assert len(calls) >= 1 and unraisable == []
+    assert not part_path(tmp_path, 0).exists() and list(tmp_path.iterdir()) == []
