@@ -20,26 +20,16 @@ import time
 from pathlib import Path
 
 import numpy as np
-from bench_dynamics import dynamics_us, walk_states
+from bench_core import BASIN_OPTIONS, basin_states, compiled, evaluation_s
+from bench_dynamics import walk_states
 
-from pinbiped import Biped, SimOptions, core, simulate
+from pinbiped import Biped, SimOptions, simulate
 from pinbiped.sweep import load_results, parse_sweep, run_sweep
 
 
 def basin_evaluations(biped, g: int) -> int:
     """The dynamics evaluations of the sweep's points (compiled, counted by the core)."""
-    a, b = np.meshgrid(np.linspace(-0.4, -0.15, g), np.linspace(0.6, 1.8, g), indexing="ij")
-    _, x = biped.default_state()
-    X = np.tile(x, (g * g, 1))
-    X[:, 0], X[:, 1], X[:, 2] = a.ravel(), -a.ravel(), b.ravel()
-    n = biped.nq
-    P = np.empty((2 * n, len(X)))
-    for i, xi in enumerate(X):
-        P[:n, i], P[n:, i] = biped.from_view(0, xi)
-    evals = []
-    opt = SimOptions(rtol=1e-8, atol=1e-8, record=False)
-    core.compiled_walk(biped, None, P, np.zeros(len(X), int), 20, np.inf, opt, None, evaluations=evals)
-    return sum(evals)
+    return compiled(biped, basin_states(biped, g), 20, BASIN_OPTIONS)[2]
 
 
 def main(argv=None):
@@ -63,7 +53,7 @@ def main(argv=None):
     biped = Biped.from_urdf("compass")
     evals = basin_evaluations(biped, g)
     states = walk_states(biped)
-    cost = min(dynamics_us(biped, 0, states, 20000) for _ in range(3)) / 1e6
+    cost = evaluation_s(biped, states)
     out = Path(tempfile.mkdtemp()) / "basin"
     t0 = time.perf_counter()
     run_sweep(spec, out, progress=not args.json)

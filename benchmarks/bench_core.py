@@ -30,6 +30,7 @@ import json
 import os
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from bench_dynamics import WAYS, dynamics_us, walk_states
@@ -100,13 +101,22 @@ def batched(biped, states, args, cores):
     return out
 
 
-def basin(biped, states, args, cores):
-    g = args.grid
+BASIN_OPTIONS = SimOptions(rtol=1e-8, atol=1e-8, record=False)  # a sweep's default tolerance
+
+
+def basin_states(biped, g: int) -> np.ndarray:
+    """The G x G basin's view states (G*G, 2n): stance angle -0.4..-0.15 rad (the swing one its
+    mirror, a post-impact posture) by stance rate 0.6..1.8 rad/s, as bench_basin.py's sweep."""
     a, b = np.meshgrid(np.linspace(-0.4, -0.15, g), np.linspace(0.6, 1.8, g), indexing="ij")
     _, x = biped.default_state()
     X = np.tile(x, (g * g, 1))
     X[:, 0], X[:, 1], X[:, 2] = a.ravel(), -a.ravel(), b.ravel()
-    opt = SimOptions(rtol=1e-8, atol=1e-8, record=False)
+    return X
+
+
+def basin(biped, states, args, cores):
+    g = args.grid
+    X, opt = basin_states(biped, g), BASIN_OPTIONS
     (t, trs, evals), frac = paired(biped, states, X, 20, opt, 3, cores)
     out = {"compiled": {"points_per_s": g * g / t, "walked": sum(tr.n_steps == 20 for tr in trs), "seconds": t, "evaluations": evals}}
     out["compiled"].update(steps_taken=sum(tr.n_steps for tr in trs), of_floor=frac)
@@ -117,6 +127,12 @@ def basin(biped, states, args, cores):
     return out
 
 
+def trial_states(learner) -> tuple[np.ndarray, np.ndarray]:
+    """The pinned states (Q, V) (nq, K), (nv, K) of an ILC learner's current trial."""
+    Q, V, _ = learner.plant.pinned(learner.current)
+    return np.ascontiguousarray(Q.T), np.ascontiguousarray(V.T)
+
+
 def ilc(args):
     """§5's learner on both plants; the compiled run's floor: its trials x 4 evaluations per RK4 step
     x the evaluation cost at its first and its last trial's states (the cheaper of the two)."""
@@ -125,10 +141,6 @@ def ilc(args):
     biped = Biped.from_urdf("kneed_torso")
     paper = ILCSettings.paper()
     settings = ILCSettings.default(biped, law="2step", weights=paper.weights, optimizer="steepest", smooth=0.0, excite=0.0)
-
-    def trial_states(learner):
-        Q, V, _ = learner.plant.pinned(learner.current)
-        return np.ascontiguousarray(Q.T), np.ascontiguousarray(V.T)
 
     out = {}
     for engine, iterations in (("compiled", args.ilc_iterations), ("python", args.python_ilc_iterations)):
@@ -201,7 +213,8 @@ def machine() -> str:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     cpu = platform.processor() or platform.machine()
     try:
-        cpu = next(line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name"))
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
+        cpu = next(line.split(":", 1)[1].strip() for line in lines if line.startswith("model name"))
     except (OSError, StopIteration):
         pass
     return f"{cpu}, {os.cpu_count()} cores, load {load:.1f}, {datetime.date.today().isoformat()}, commit {commit}"

@@ -20,17 +20,10 @@ import sys
 import time
 
 import numpy as np
-from bench_dynamics import dynamics_us
+from bench_core import evaluation_s, trial_states
 
 from pinbiped import Biped
 from pinbiped.controllers.ilc import ILCLearner, ILCSettings
-
-
-def evaluation_s(learner: ILCLearner) -> float:
-    """Seconds per dynamics evaluation at the states of the learner's current trial, best of three."""
-    Q, V, _ = learner.plant.pinned(learner.current)
-    states = (np.ascontiguousarray(Q.T), np.ascontiguousarray(V.T))
-    return min(dynamics_us(learner.biped, 0, states, 20000) for _ in range(3)) / 1e6
 
 
 def naive_trial(biped: Biped, settings: ILCSettings, ubar: np.ndarray) -> np.ndarray:
@@ -89,9 +82,9 @@ def main() -> int:
     lm = ILCLearner(biped, ILCSettings.default(biped)).run(1000)  # broyden: trials to a walking gait
     full = ILCLearner(biped, ILCSettings.default(biped, optimizer="lm")).run(1000)  # probes every iteration
     learner.start()
-    before = evaluation_s(learner)
+    before = evaluation_s(biped, trial_states(learner))
     res = learner.run(args.iterations)
-    cost = min(before, evaluation_s(learner))
+    cost = min(before, evaluation_s(biped, trial_states(learner)))
     floor_s = res.trials * 4 * learner.plant.sub * learner.plant.samples * cost
     doc = {
         "iterations": res.iterations,

@@ -181,7 +181,7 @@ class PDPlant:
         RK4 damps every fast mode of the PD loop along the ``first`` trajectory (``RK4_DECAY``), and
         never lowered again, so that the trials a learner compares are integrated alike. ``sub``
         is part of a checkpoint (the plant's state). (The Python reference of ``pd_damped`` in
-        ``src/core/plant.hpp``.)"""
+        ``src/core/plant.cpp``.)"""
         N, sub = self.samples, self.sub
         while True:
             Q, V = integrate(sub)
@@ -195,7 +195,7 @@ class PDPlant:
     def _integrate(self, q, v, tb, sub: int) -> tuple[np.ndarray, np.ndarray]:
         """RK4 with ``sub`` steps per sample, ū linear in between; states at the samples. ``q``, ``v``
         (nq,) for one trial or (nq, B) for a batch (then ``tb`` is (N+1, nq, B)). The Python
-        reference of ``pd_rollout`` in ``src/core/plant.hpp``."""
+        reference of ``pd_rollout`` in ``src/core/plant.cpp``."""
         N = self.samples
         h = self.t1 / (N * sub)
         if sub == 1:
@@ -256,7 +256,7 @@ class PDPlant:
         return np.linalg.eigvals(A).ravel()
 
     def _record(self, Q: np.ndarray, V: np.ndarray, ubar: np.ndarray) -> Experiment:
-        """A Python-integrated trial's record (the reference of ``record_trial`` in ``src/core/plant.hpp``)."""
+        """A Python-integrated trial's record (the reference of ``record_trial`` in ``src/core/plant.cpp``)."""
         if not (np.all(np.isfinite(Q)) and np.all(np.isfinite(V))):
             return self._experiment(Q, V, ubar, None, None, None, False, math.nan)
         res = impact(self.biped, self.contact, self.other, Q[-1], V[-1])
