@@ -434,7 +434,10 @@ class ILCLearner:
     def _learn_impact(self, e: Experiment) -> None:
         if e.status == "nan":
             return
-        X = np.concatenate([np.concatenate([e.y_post, e.dy_post]) - self.x_ref, [1.0]])
+        X = np.ones(self.x_ref.size + 1)
+        n = e.y_post.size
+        X[:n] = e.y_post - self.x_ref[:n]
+        X[n:-1] = e.dy_post - self.x_ref[n:]
         self.rls.update(X, e.dy[-1])
 
     @property
@@ -476,13 +479,13 @@ class ILCLearner:
     def _terms(self, e: Experiment, ref: np.ndarray | None = None) -> dict:
         if self.s.optimizer == "terminal":
             ref = self.reference() if ref is None else ref
-            terms = self.cost.terms(e.ubar, e.y, ref)
+            terms = self.cost.terms(e.ubar, e.y, ref, e.toe)
             r_t = self._terminal_residual(e, ref)
             terms["terminal"] = 0.5 * float(r_t @ r_t)
             terms["total"] += terms["terminal"]
             return terms
         if self.s.optimizer not in MEASURED:
-            return self.cost.terms(e.ubar, e.y, self.reference() if ref is None else ref)
+            return self.cost.terms(e.ubar, e.y, self.reference() if ref is None else ref, e.toe)
         r = self._residual(e)
         i = 2 * self.biped.nq
         j = i + int(self._win.sum())
@@ -818,7 +821,7 @@ class ILCLearner:
         [N m] along each). A rejected step raises the damping and is tried again (a trial each)."""
         s, e = self.s, self.current
         ref = self.reference()  # one reference for this iteration's gradient, model and acceptance
-        g_y = self.cost.grad_y(e.y, ref)
+        g_y = self.cost.grad_y(e.y, ref, e.toe)
         peak = float(np.abs(g_y).max())
         eps = s.eps if s.probe is None or peak * s.eps <= s.probe else s.probe / peak
         grad = self.cost.grad_u(e.ubar) + self.adjoint(e, g_y, eps)
@@ -900,7 +903,7 @@ class ILCLearner:
             return
         e = self.current
         ref = self.reference()
-        g_y = self.cost.grad_y(e.y, ref)
+        g_y = self.cost.grad_y(e.y, ref, e.toe)
         eps = s.eps
         peak = float(np.abs(g_y).max())
         if s.probe is not None and peak * eps > s.probe:

@@ -111,27 +111,31 @@ class Cost:
         self.nu2 = nu2(t, t0, t1, weights.dt_mid, weights.nu2_printed)
         self.lam_y = np.asarray(weights.lam_y, dtype=float)
         self.lam_u = np.asarray(weights.lam_u, dtype=float)
+        # the integrands' sample weights, multiplied once
+        self._w_per, self._w_clr = self.quad * self.nu1, self.quad * weights.lam_h * self.nu2
+        self._g_per, self._g_clr = self.nu1[:, None] * self.lam_y, weights.lam_h * self.nu2  # and the gradient's
         self.toe_height, self.toe_gradient = toe_height, toe_gradient
 
     def reference(self, dy_minus: np.ndarray, y_minus: np.ndarray) -> np.ndarray:
         """y_d(t) = ẏ_d⁻ (t - t1) + y_d⁻ (Eqs. 16, 32), samples (N+1, n)."""
         return (self.t - self.t[-1])[:, None] * dy_minus + y_minus
 
-    def terms(self, ubar: np.ndarray, y: np.ndarray, y_d: np.ndarray) -> dict:
-        """The three integrals of Eq. 21: 'periodic', 'clearance', 'input' (and their 'total')."""
+    def terms(self, ubar: np.ndarray, y: np.ndarray, y_d: np.ndarray, h: np.ndarray | None = None) -> dict:
+        """The three integrals of Eq. 21: 'periodic', 'clearance', 'input' (and their 'total').
+        ``h``: the toe heights [m] at the samples when known (an experiment's own), else h(y)."""
         e = y - y_d
-        F = penalty(self.toe_height(y), self.w.h_d)
-        per = 0.5 * np.sum(self.quad * self.nu1 * np.einsum("ki,i,ki->k", e, self.lam_y, e))
-        clr = 0.5 * np.sum(self.quad * self.w.lam_h * self.nu2 * F**2)
-        inp = 0.5 * np.sum(self.quad * np.einsum("ki,i,ki->k", ubar, self.lam_u, ubar))
-        return {"periodic": float(per), "clearance": float(clr), "input": float(inp), "total": float(per + clr + inp)}
+        F = penalty(self.toe_height(y) if h is None else h, self.w.h_d)
+        per = 0.5 * float(self._w_per @ ((e * e) @ self.lam_y))
+        clr = 0.5 * float(self._w_clr @ (F * F))
+        inp = 0.5 * float(self.quad @ ((ubar * ubar) @ self.lam_u))
+        return {"periodic": per, "clearance": clr, "input": inp, "total": per + clr + inp}
 
-    def grad_y(self, y: np.ndarray, y_d: np.ndarray) -> np.ndarray:
-        """∂_y Γ̂ (Eq. 22): ν1 Λ_y (y - y_d) + λ_h ν2 F dF/dh (∂h/∂y)ᵀ, samples (N+1, n)."""
-        h = self.toe_height(y)
+    def grad_y(self, y: np.ndarray, y_d: np.ndarray, h: np.ndarray | None = None) -> np.ndarray:
+        """∂_y Γ̂ (Eq. 22): ν1 Λ_y (y - y_d) + λ_h ν2 F dF/dh (∂h/∂y)ᵀ, samples (N+1, n); ``h`` as
+        in ``terms``."""
+        h = self.toe_height(y) if h is None else h
         F, dF = penalty(h, self.w.h_d), penalty_slope(h, self.w.h_d)
-        g = self.nu1[:, None] * self.lam_y * (y - y_d)
-        return g + (self.w.lam_h * self.nu2 * F * dF)[:, None] * self.toe_gradient(y)
+        return self._g_per * (y - y_d) + (self._g_clr * F * dF)[:, None] * self.toe_gradient(y)
 
     def grad_u(self, ubar: np.ndarray) -> np.ndarray:
         """∂_ū Γ̂ = Λ_ū ū."""

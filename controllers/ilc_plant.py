@@ -122,6 +122,7 @@ class PDPlant:
         self.Pinv, _ = cm.view_affine(inverse=True)
         self.Kq, self.Kv = cm.view_gain(kp), cm.view_gain(kd)
         self._K = np.hstack([self.Kq, self.Kv])
+        self._kp_c = self.kp * self.c  # the input's offset: the feed-forward is Pᵀ(ū - K_P c)
         self.options = plant_options(self.t1, self.samples) if options is None else options
         self.sub = substeps_for(self.options, self.t1, self.samples)  # RK4 steps per sample of the last trial (see _substeps)
         # y+ = C y- + c_C: the leg exchange of Eq. 11 from the robot's relabel map
@@ -139,8 +140,10 @@ class PDPlant:
         ubar = np.asarray(ubar, dtype=float)
         if ubar.shape != (N + 1, n):
             raise PinbipedError(f"input must have shape {(N + 1, n)}, got {ubar.shape}")
-        q, v = self.biped.from_view(self.contact, x0)
-        tb = (ubar - self.kp * self.c) @ self.P  # Pᵀ(ū - K_P c), row per sample
+        if x0.shape != (2 * n,):
+            raise PinbipedError(f"initial state must be {2 * n} numbers (angles and rates), got shape {x0.shape}")
+        q, v = self._cm.from_view(x0)
+        tb = (ubar - self._kp_c) @ self.P  # Pᵀ(ū - K_P c), row per sample
         return self._trials(q[:, None], v[:, None], tb[:, :, None], ubar[None], single=True)[0]
 
     def run_batch(self, x0, ubars) -> list[Experiment]:
@@ -154,7 +157,7 @@ class PDPlant:
             raise PinbipedError(f"inputs must have shape (B, {N + 1}, {n}), got {ubars.shape}")
         x0 = np.broadcast_to(np.asarray(x0, dtype=float), (len(ubars), 2 * n))
         qv = [self.biped.from_view(self.contact, x) for x in x0]
-        tb = np.einsum("bkj,ji->kib", ubars - self.kp * self.c, self.P)  # (N+1, nq, B)
+        tb = np.einsum("bkj,ji->kib", ubars - self._kp_c, self.P)  # (N+1, nq, B)
         qb, vb = np.column_stack([q for q, _ in qv]), np.column_stack([v for _, v in qv])
         return self._trials(qb, vb, tb, ubars, single=False)
 
@@ -257,28 +260,26 @@ class PDPlant:
 
     def _record(self, Q: np.ndarray, V: np.ndarray, ubar: np.ndarray) -> Experiment:
         """A Python-integrated trial's record (the reference of ``record_trial`` in ``src/core/plant.cpp``)."""
+        y, dy = Q @ self.P.T + self.c, V @ self.P.T
         if not (np.all(np.isfinite(Q)) and np.all(np.isfinite(V))):
-            return self._experiment(Q, V, ubar, None, None, None, False, math.nan)
+            return self._experiment(y, dy, ubar, None, None, None, False, math.nan)
         res = impact(self.biped, self.contact, self.other, Q[-1], V[-1])
         x_post = self.biped.to_view(self.other, res.q_post, res.v_post)
-        return self._experiment(Q, V, ubar, self._cm.point_heights(Q.T), x_post, res.step_vector, res.valid, res.liftoff_velocity)
+        return self._experiment(y, dy, ubar, self._cm.point_heights(Q.T), x_post, res.step_vector, res.valid, res.liftoff_velocity)
 
     def _compiled_record(self, row, ubar: np.ndarray) -> Experiment:
         """A compiled trial's record: ``core.plant_trials``' row."""
-        X, Z, x_post, step_x, step_z, liftoff, valid, finite = row
-        n = self.n
-        Q, V = X[:, :n], X[:, n:]
+        Y, Z, x_post, step_x, step_z, liftoff, valid, finite = row
+        y, dy = Y[:, : self.n], Y[:, self.n :]
         if not finite:
-            return self._experiment(Q, V, ubar, None, None, None, False, math.nan)
-        return self._experiment(Q, V, ubar, np.asarray(Z).reshape(-1, self.samples + 1), x_post, np.array([step_x, step_z]), valid, liftoff)
+            return self._experiment(y, dy, ubar, None, None, None, False, math.nan)
+        return self._experiment(y, dy, ubar, Z.reshape(-1, self.samples + 1), x_post, np.array([step_x, step_z]), valid, liftoff)
 
-    def _experiment(self, Q, V, ubar, z, x_post, step, valid: bool, liftoff: float) -> Experiment:
-        """The ``Experiment`` of pinned samples (Q, V), point heights z (rows: the other contact,
+    def _experiment(self, y, dy, ubar, z, x_post, step, valid: bool, liftoff: float) -> Experiment:
+        """The ``Experiment`` of view samples (y, ẏ), point heights z (rows: the other contact,
         then the fall frame) and the touchdown's post-impact view state, step and lift-off rate;
         z None: the trial blew up."""
         n = self.n
-        y = Q @ self.P.T + self.c
-        dy = V @ self.P.T
         if z is None:
             bad, nan = np.full(self.samples + 1, np.nan), np.full(n, np.nan)
             return Experiment(self.t, y, dy, ubar, bad, bad, nan, nan, np.full(2, np.nan), Status.NAN)
@@ -296,14 +297,14 @@ class PDPlant:
         """∂h/∂y of the swing contact's height [m/rad] at each sample of y (N+1, n) -> (N+1, n):
         from the robot's frames (Eq. 17 is the kneed biped's closed form of the same)."""
         Q = (y - self.c) @ self.Pinv.T
-        return self._cm.point_height_gradients(Q.T, view=True)[0]
+        return self._cm.point_height_gradients(Q.T, view=True, rows=1)[0]
 
     def pinned(self, e: Experiment, every: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, v, τ) in pinned coordinates at every ``every``-th sample of a trial (τ: the joint
         torques [N m] the PD loop applied)."""
         y, dy, ubar = e.y[::every], e.dy[::every], e.ubar[::every]
         Q, V = (y - self.c) @ self.Pinv.T, dy @ self.Pinv.T
-        return Q, V, (ubar - self.kp * self.c) @ self.P - Q @ self.Kq.T - V @ self.Kv.T
+        return Q, V, (ubar - self._kp_c) @ self.P - Q @ self.Kq.T - V @ self.Kv.T
 
     def ground_force(self, e: Experiment, every: int = 1) -> np.ndarray:
         """The ground's force on the robot at the stance contact, world (x, z) [N], at every

@@ -9,6 +9,7 @@ from W_0 = 0, Φ_0 = 0.
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg.lapack import dgesv
 
 from pinbiped import PinbipedError
 
@@ -25,15 +26,16 @@ class RLS:
         self.W = np.zeros((n_in, n_in))
         self.Phi = np.zeros((n_out, n_in))
         self.count = 0
+        self._alpha_I = self.alpha * np.eye(n_in)
 
     def update(self, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
         """Add one sample (X (n_in,), Y (n_out,)); returns the new Φ."""
         X, Y = np.asarray(X, dtype=float), np.asarray(Y, dtype=float)
-        if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Y))):
+        if not (np.isfinite(X).all() and np.isfinite(Y).all()):
             raise PinbipedError("RLS sample has a non-finite entry")
-        self.W = self.rho * self.W + np.outer(X, X)
-        gain = np.linalg.solve(self.W + self.alpha * np.eye(X.size), X)  # (W + αI)⁻¹ X (W symmetric)
-        self.Phi = self.Phi + np.outer(Y - self.Phi @ X, gain)
+        self.W = self.rho * self.W + X[:, None] * X
+        gain = dgesv(self.W + self._alpha_I, X)[2]  # (W + αI)⁻¹ X (W symmetric; LAPACK's LU, as numpy's solve)
+        self.Phi = self.Phi + (Y - self.Phi @ X)[:, None] * gain
         self.count += 1
         return self.Phi
 

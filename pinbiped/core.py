@@ -269,9 +269,10 @@ def plant_trials(
     τ = T(t) - K x from pinned states X0 (2n, B) with feed-forward tables (N+1, nq) [N m] over
     [0, t1] [s], ``sub`` RK4 steps per sample doubled up to ``max_sub`` until RK4 damps the loop's
     fast modes along the first trial (|R(hλ)| <= ``decay``, M frozen every ``stride`` samples);
-    ``single``: the one-trial blow-up test. (sub, per trial (X, Z, x_post, step_x, step_z,
-    liftoff, valid, finite)): the states at the samples, the point heights, the touchdown of
-    ``other`` at t1. The trials run on threads across the batch."""
+    ``single``: the one-trial blow-up test. (sub, per trial (Y, Z, x_post, step_x, step_z,
+    liftoff, valid, finite)): the states at the samples in the view, the point heights, the touchdown of
+    ``other`` at t1. The trials run on threads across the batch; a core the batch leaves idle
+    checks the first trial's modes while it runs."""
     return extension().plant_trials(
         _robot(biped),
         int(contact),
@@ -285,7 +286,7 @@ def plant_trials(
         bool(single),
         float(decay),
         int(stride),
-        min(_cores(), X0.shape[1]),
+        _cores(),
     )
 
 

@@ -247,10 +247,13 @@ class ContactModel:
     dyn_class: int = 0
     _work: threading.local = field(default_factory=threading.local, init=False, repr=False, compare=False)
     _view_inverse: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)
+    _view_pitches: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         square = self.view_P.shape[0] == self.view_P.shape[1]
-        object.__setattr__(self, "_view_inverse", np.linalg.inv(self.view_P) if square else None)  # computed once
+        inverse = np.linalg.inv(self.view_P) if square else None  # computed once
+        object.__setattr__(self, "_view_inverse", inverse)
+        object.__setattr__(self, "_view_pitches", None if inverse is None else self.points.P @ inverse)  # dψ/dθ
 
     def __getstate__(self):
         state = dict(self.__dict__)
@@ -484,15 +487,18 @@ class ContactModel:
         """Vertical velocities [m/s] of the other contacts (then the fall frame) for states (Q, V), each (nq, B): rows."""
         return self.points.velocities(np.asarray(Q, dtype=float), np.asarray(V, dtype=float))[1]
 
-    def point_height_gradients(self, Q: np.ndarray, view: bool = False) -> np.ndarray:
+    def point_height_gradients(self, Q: np.ndarray, view: bool = False, rows: int | None = None) -> np.ndarray:
         """∂(height)/∂q of the other contacts (then the fall frame), shape (points, B, nq) for Q (nq, B);
-        ``view``: with respect to the view angles instead."""
+        ``view``: with respect to the view angles instead; ``rows``: the first ``rows`` points only."""
         pts = self.points
         psi = pts.P @ np.asarray(Q, dtype=float) + pts.c[:, None]  # joint pitches (njoints, B)
+        sin, cos = np.sin(psi).T, np.cos(psi).T  # (B, njoints)
+        to = pts.P  # dψ/dq
+        if view:
+            self._inverse()  # a PinbipedError for a view that is not invertible
+            to = self._view_pitches  # dψ/dθ
         # z = B cos ψ - A sin ψ per point row; dz/dψ = -B sin ψ - A cos ψ
-        dz_dpsi = -(pts.B[:, :, None] * np.sin(psi)[None] + pts.A[:, :, None] * np.cos(psi)[None])  # (points, njoints, B)
-        out = np.einsum("kjb,jq->kbq", dz_dpsi, pts.P)
-        return out @ self._inverse() if view else out
+        return np.array([-(sin * b + cos * a) @ to for a, b in zip(pts.A[:rows], pts.B[:rows])])
 
     def _frame(self, name: str) -> int:
         if not isinstance(name, str):

@@ -217,6 +217,68 @@ def test_ilc_plant_doubles_its_substeps_where_the_python_plant_does(kneed):
 
 
 @needs_core
+def test_ilc_mode_check_beside_the_trial_decides_as_the_check_after_it(kneed):
+    """With a core to spare the first trial's modes are checked on it while the trial runs (a
+    helper follows the rows as they are written); with none, after it. Stiff gains (the doubling
+    happens) and soft ones, one trial and two, one thread to three: the same substeps and the same
+    trials bit for bit, and a blown-up first trial doubles to the cap on every path."""
+    from pinbiped.controllers.ilc_plant import MAX_SUBSTEPS, RK4_DECAY, PDPlant
+
+    ext = core.extension()
+    x0 = np.array([0.0, -0.12, 0.12, -0.12, -0.12, 0.0, 2.5, 0.1, 4.5, -2.5])
+    rng = np.random.default_rng(5)
+    for kp, kd, scale, expect in ((400.0, 40.0, 2.0, None), (20.0, 6.0, 2.0, 1), (20.0, 6.0, 1e6, MAX_SUBSTEPS)):
+        plant = PDPlant(kneed, [kp] * 5, [kd] * 5, 0.4, 80)
+        q, v = kneed.from_view(0, x0)
+        tables = [(rng.normal(0.0, scale, (81, 5)) - plant._kp_c) @ plant.P for _ in range(2)]
+        X0 = np.repeat(np.concatenate((q, v))[:, None], 2, axis=1)
+        for B in (1, 2):
+            runs = [
+                ext.plant_trials(core._robot(kneed), 0, 1, X0[:, :B], tables[:B], plant._K, 0.4, 1, MAX_SUBSTEPS, B == 1, RK4_DECAY, 4, T)
+                for T in (1, 2, 3)
+            ]
+            subs = {sub for sub, _ in runs}
+            assert len(subs) == 1, (kp, B, subs)
+            if expect is not None:
+                assert subs == {expect}
+            else:
+                assert subs.pop() > 1
+            for _, rows in runs[1:]:
+                for a, b in zip(rows, runs[0][1]):
+                    assert np.array_equal(a[0], b[0], equal_nan=True) and a[7] == b[7]
+
+
+@needs_core
+def test_compiled_batches_reuse_their_threads_and_data_and_survive_a_fork(compass):
+    """The core keeps its helper threads and Pinocchio data between calls: the same batch twice
+    gives the same walks bit for bit, and a process forked after it (a sweep's pool) starts helpers
+    of its own and walks the same batch (it would hang on the parent's, which it does not have)."""
+    import multiprocessing
+
+    q, v = compass.from_view(0, COMPASS_X0)
+    X = np.repeat(np.concatenate((q, v))[:, None], 4, axis=1) + np.linspace(0.0, 0.01, 4)
+    opt = SimOptions(record=False)
+    first = [tr.events[-1].x_post for tr in core.compiled_walk(compass, None, X, [0] * 4, 5, np.inf, opt, None, threads=2)]
+    again = [tr.events[-1].x_post for tr in core.compiled_walk(compass, None, X, [0] * 4, 5, np.inf, opt, None, threads=2)]
+    assert all(np.array_equal(a, b) for a, b in zip(first, again))
+    ctx = multiprocessing.get_context("fork")
+    out = ctx.Queue()
+    child = ctx.Process(target=_walk_in_child, args=(compass, X, out))
+    child.start()
+    child.join(timeout=60)
+    if child.is_alive():
+        child.kill()
+        pytest.fail("a forked process hung on the compiled core's threads")
+    got = out.get(timeout=5)
+    assert all(np.array_equal(a, b) for a, b in zip(first, got))
+
+
+def _walk_in_child(compass, X, out):
+    trs = core.compiled_walk(compass, None, X, [0] * 4, 5, np.inf, SimOptions(record=False), None, threads=2)
+    out.put([tr.events[-1].x_post for tr in trs])
+
+
+@needs_core
 def test_the_core_counts_the_python_engines_dynamics_evaluations(compass):
     """The benchmarks' floor counts the compiled walk's dynamics evaluations: the same count as the
     Python engine's calls of its dynamics over the same walk (same integrator and step control)."""

@@ -50,6 +50,7 @@ void add_contact(Robot &r, const pinocchio::Model &model, const pinocchio::Model
   k.ext_frame = ints(ext_frame);
   r.nq = model.nq;
   r.contacts.push_back(std::move(k));
+  r.forget_works();
 }
 
 // how every contact's flow evaluates its dynamics (a Dynamics, chosen by pinbiped.core)
@@ -150,7 +151,7 @@ std::shared_ptr<DGFLaw> dgf_law(const std::shared_ptr<DGFTable> &table, const Ma
   return law;
 }
 
-// The ILC plant's trials (PDPlant._trials, see plant.hpp): (sub, [(X, Z, x_post, step_x, step_z,
+// The ILC plant's trials (PDPlant._trials, see plant.hpp): (sub, [(Y, Z, x_post, step_x, step_z,
 // liftoff, valid, finite)]).
 bp::tuple plant_trials_py(const Robot &r, int contact, int other, const MatrixXd &x0, const bp::list &tbs, const MatrixXd &K, double t1,
                           int sub, int max_sub, bool single, double decay, int stride, int threads) {
@@ -163,7 +164,7 @@ bp::tuple plant_trials_py(const Robot &r, int contact, int other, const MatrixXd
     PyEval_RestoreThread(save);
   }
   bp::list rows;
-  for (const Trial &t : out) rows.append(bp::make_tuple(t.X, t.Z, t.x_post, t.step_x, t.step_z, t.liftoff, t.valid, t.finite));
+  for (const Trial &t : out) rows.append(bp::make_tuple(t.Y, t.Z, t.x_post, t.step_x, t.step_z, t.liftoff, t.valid, t.finite));
   return bp::make_tuple(sub, rows);
 }
 
@@ -192,7 +193,7 @@ BOOST_PYTHON_MODULE(_core) {
   eigenpy::enableEigenPy();
   bp::import("pinocchio");
   bp::scope().attr("pinocchio_version") = PINBIPED_PIN_VERSION;
-  bp::class_<Robot>("Robot", "A Biped packed for the compiled core (built by pinbiped.core).", bp::init<>())
+  bp::class_<Robot, boost::noncopyable>("Robot", "A Biped packed for the compiled core (built by pinbiped.core).", bp::init<>())
       .def("add_contact", &add_contact)
       .def("set_guard", &set_guard)
       .def("set_dynamics", &set_dynamics)

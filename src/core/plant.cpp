@@ -1,8 +1,10 @@
 // The ILC plant's trial (see plant.hpp).
 #include "plant.hpp"
 
+#include <atomic>
 #include <cmath>
 #include <complex>
+#include <thread>
 
 #include <Eigen/Eigenvalues>
 
@@ -15,12 +17,14 @@ namespace {
 
 // tb: (N+1) x nq rows of the feed-forward torques at the samples; X: (N+1) x 2nq out.
 // `single`: the one-trial blow-up test (x.x >= 1e12), else the batch's (max |x| >= 1e6).
+// `rows` (if given): the count of X's rows written, published as they are (pd_damped follows it).
 void pd_rollout(const pinocchio::Model &model, pinocchio::Data &data, const VectorXd &x0, const MatrixXd &tb, const MatrixXd &K,
-                double t1, int sub, bool single, MatrixXd &X, int how) {
+                double t1, int sub, bool single, MatrixXd &X, int how, std::atomic<int> *rows = nullptr) {
   const int N = static_cast<int>(tb.rows()) - 1, n = model.nq;
   const double h = t1 / (N * sub), h2 = 0.5 * h, h6 = h / 6.0;
-  X.resize(N + 1, 2 * n);
+  X.resize(N + 1, 2 * n);  // sized already by plant_trials: no reallocation under a follower
   X.row(0) = x0.transpose();
+  if (rows) rows->store(1, std::memory_order_release);
   VectorXd x = x0, xs(2 * n), tau(n), T0(n), T1(n), TM(n), slope(n);
   VectorXd k1(2 * n), k2(2 * n), k3(2 * n), k4(2 * n);
   auto f = [&](const VectorXd &xx, const VectorXd &T, VectorXd &k) {
@@ -60,9 +64,11 @@ void pd_rollout(const pinocchio::Model &model, pinocchio::Data &data, const Vect
       const bool ok = single ? x.dot(x) < 1e12 : x.cwiseAbs().maxCoeff() < 1e6;
       if (!ok) {
         X.bottomRows(N + 1 - k).setConstant(NAN);
+        if (rows) rows->store(N + 1, std::memory_order_release);
         return;
       }
       X.row(k) = x.transpose();
+      if (rows) rows->store(k + 1, std::memory_order_release);
     }
   }
 }
@@ -70,13 +76,19 @@ void pd_rollout(const pinocchio::Model &model, pinocchio::Data &data, const Vect
 // Whether RK4 with step h damps every fast mode of the PD loop along the trial X ((N+1) x 2n):
 // the eigenvalues lambda of [[0, I], [-M^-1 Kq, -M^-1 Kv]] with M frozen at every `stride`-th
 // sample, each z = h lambda with |z| >= 1 amplified by |R(z)| <= decay (PDPlant._modes, _rk4_damps).
+// `rows` (if given): X is being written by pd_rollout on another thread; each sample is taken once
+// it is there (a non-finite one: not damped, as the caller's test of the rates would say).
 bool pd_damped(const pinocchio::Model &model, pinocchio::Data &data, const MatrixXd &X, const MatrixXd &K, int stride, double h,
-               double decay) {
+               double decay, const std::atomic<int> *rows = nullptr) {
   const int n = model.nq;
   MatrixXd A = MatrixXd::Zero(2 * n, 2 * n);
   A.topRightCorner(n, n).setIdentity();
   Eigen::EigenSolver<MatrixXd> es;
   for (Eigen::Index k = 0; k < X.rows(); k += stride) {
+    if (rows) {
+      while (rows->load(std::memory_order_acquire) <= k) std::this_thread::yield();
+      if (!X.row(k).allFinite()) return false;
+    }
     const VectorXd q = X.row(k).head(n).transpose();
     pinocchio::crba(model, data, CRef(q), pinocchio::Convention::LOCAL);
     MatrixXd M = data.M;
@@ -96,6 +108,12 @@ bool pd_damped(const pinocchio::Model &model, pinocchio::Data &data, const Matri
 
 void record_trial(const Robot &r, Work &w, int c, int other, Trial &t) {
   const int n = r.nq;
+  const Contact &cm = r.contacts[c];
+  const Eigen::Index k = cm.view_P.rows();
+  t.Y.resize(t.X.rows(), 2 * k);
+  t.Y.leftCols(k).noalias() = t.X.leftCols(n) * cm.view_P.transpose();
+  t.Y.leftCols(k).rowwise() += cm.view_c.transpose();
+  t.Y.rightCols(k).noalias() = t.X.rightCols(n) * cm.view_P.transpose();
   t.finite = t.X.allFinite();
   if (!t.finite) return;
   const Points &p = r.contacts[c].points;
@@ -115,18 +133,32 @@ void record_trial(const Robot &r, Work &w, int c, int other, Trial &t) {
 
 int plant_trials(const Robot &r, int contact, int other, const MatrixXd &x0, const std::vector<MatrixXd> &tb, const MatrixXd &K, double t1,
                  int sub, int max_sub, bool single, double decay, int stride, int threads, std::vector<Trial> &out) {
-  const int B = static_cast<int>(x0.cols()), n = r.nq;
+  const int B = static_cast<int>(x0.cols()), n = r.nq, N = static_cast<int>(tb[0].rows()) - 1, how = r.contacts[contact].dynamics;
   const pinocchio::Model &model = r.contacts[contact].model;
   out.assign(B, Trial());
+  for (Trial &t : out) t.X.resize(N + 1, 2 * n);
   while (true) {
-    spread(r, B, threads, [&](int b, Work &w) {
-      pd_rollout(model, w.data[contact], x0.col(b), tb[b], K, t1, sub, single, out[b].X, r.contacts[contact].dynamics);
-    });
-    if (sub >= max_sub) break;
+    const double h = t1 / (N * sub);
     const MatrixXd &X = out[0].X;
-    pinocchio::Data data(model);
-    const double h = t1 / ((X.rows() - 1) * sub);
-    if (X.rightCols(n).allFinite() && pd_damped(model, data, X, K, stride, h, decay)) break;
+    bool damped = false;
+    if (sub < max_sub && B < threads) {  // a core would idle: it checks the first trial's modes as the trial runs
+      std::atomic<int> rows{0};
+      spread(r, B + 1, threads, [&](int b, Work &w) {
+        if (b == B)
+          damped = pd_damped(model, w.data[contact], X, K, stride, h, decay, &rows);
+        else
+          pd_rollout(model, w.data[contact], x0.col(b), tb[b], K, t1, sub, single, out[b].X, how, b == 0 ? &rows : nullptr);
+      });
+    } else {
+      spread(r, B, threads, [&](int b, Work &w) { pd_rollout(model, w.data[contact], x0.col(b), tb[b], K, t1, sub, single, out[b].X, how); });
+      if (sub >= max_sub) break;
+      if (X.rightCols(n).allFinite()) {
+        std::unique_ptr<Work> w = r.take();
+        damped = pd_damped(model, w->data[contact], X, K, stride, h, decay);
+        r.give(std::move(w));
+      }
+    }
+    if (sub >= max_sub || (X.rightCols(n).allFinite() && damped)) break;
     sub = std::min(2 * sub, max_sub);
   }
   spread(r, B, threads, [&](int b, Work &w) { record_trial(r, w, contact, other, out[b]); });

@@ -12,11 +12,11 @@
 
 namespace pbc {
 
-// What a trial records beside its states X: Z, the heights of the other contacts (then the fall
+// What a trial records beside its states X: Y, X in the view; Z, the heights of the other contacts (then the fall
 // frame) at the samples (rows); the touchdown at t1 (impact of contact `other`), its post-impact
 // state in the new stance's view, the step (x, z) and the old stance point's lift-off rate.
 struct Trial {
-  MatrixXd X, Z;
+  MatrixXd X, Y, Z;  // X pinned; Y the same in the view (angles, rates) of contact c
   VectorXd x_post;
   double step_x = NAN, step_z = NAN, liftoff = NAN;
   bool finite = false, valid = false;
@@ -25,7 +25,8 @@ struct Trial {
 // The trials from pinned states x0 (columns) with feed-forward tables tb ((N+1) x nq each): `sub` RK4
 // steps per sample, doubled (up to max_sub) until RK4 damps the first trial's fast modes (|R(h
 // lambda)| <= decay, M frozen every `stride`-th sample; ilc_plant.PDPlant._substeps), then each
-// trial's records, on `threads` threads; `single`: the one-trial blow-up test. Returns the sub used.
+// trial's records, on `threads` threads (one the batch leaves idle checks the first trial's modes
+// as it runs); `single`: the one-trial blow-up test. Returns the sub used.
 int plant_trials(const Robot &r, int contact, int other, const MatrixXd &x0, const std::vector<MatrixXd> &tb, const MatrixXd &K, double t1,
                  int sub, int max_sub, bool single, double decay, int stride, int threads, std::vector<Trial> &out);
 

@@ -1,9 +1,12 @@
 // A biped as the compiled core sees it: per contact the pinned and extended Pinocchio models and the
 // affine maps pinbiped's Python side derived from them (planar points, relabelling, view), and the
-// spec's guard. Read-only while robots walk; each thread owns a Work of Pinocchio data.
+// spec's guard. Read-only while robots walk; each thread takes a Work of Pinocchio data from the
+// robot's spares (Robot::take) and gives it back.
 #pragma once
 
 #include <cmath>
+#include <memory>
+#include <mutex>
 #include <vector>
 
 #include <Eigen/Core>
@@ -97,11 +100,19 @@ struct Guard {
   bool behind_fall = false, has_fall = false;
 };
 
+struct Work;
+
 struct Robot {
   std::vector<Contact> contacts;
   Guard guard;
   int nq = 0;
   int no() const { return static_cast<int>(contacts.size()) - 1; }
+
+  // A thread's Work, kept between calls (a Work is four pinocchio::Data: building them cost a
+  // 1-step walk ~140 us); taken and given back under a lock, so calls may overlap.
+  std::unique_ptr<Work> take() const;
+  void give(std::unique_ptr<Work> w) const;
+  void forget_works() { spare_.clear(); }  // the contacts changed
 
   // Angle(s) to [-pi, pi), as numpy's (a + pi) % 2pi - pi.
   static double wrap(double a) {
@@ -136,6 +147,10 @@ struct Robot {
     x.head(k) += cm.view_c;
     x.tail(k).noalias() = cm.view_P * v;
   }
+
+ private:
+  mutable std::mutex lock_;
+  mutable std::vector<std::unique_ptr<Work>> spare_;
 };
 
 // One thread's Pinocchio work data, per contact.
@@ -148,5 +163,22 @@ struct Work {
     }
   }
 };
+
+inline std::unique_ptr<Work> Robot::take() const {
+  {
+    std::lock_guard<std::mutex> g(lock_);
+    if (!spare_.empty()) {
+      std::unique_ptr<Work> w = std::move(spare_.back());
+      spare_.pop_back();
+      return w;
+    }
+  }
+  return std::make_unique<Work>(*this);
+}
+
+inline void Robot::give(std::unique_ptr<Work> w) const {
+  std::lock_guard<std::mutex> g(lock_);
+  spare_.push_back(std::move(w));
+}
 
 }  // namespace pbc
