@@ -398,6 +398,9 @@ class ILCLearner:
         self.current: Experiment | None = None
         self.first: Experiment | None = None
         self.best_cost, self.best_ubar = math.inf, self.ubar
+        # the last reference and the last terms, with what they were computed from (by identity)
+        self._ref: tuple = (None,) * 5
+        self._scored: tuple = (None, None, None)
         if s.optimizer == "terminal":
             self._mu = 1e-2
             self._D = math.sqrt(s.lam_x) * np.concatenate([np.ones(n), np.full(n, s.rate_time)])
@@ -453,8 +456,13 @@ class ILCLearner:
         return self.rls.Phi @ np.concatenate([self.x0 - self.x_ref, [1.0]])
 
     def reference(self) -> np.ndarray:
-        """The estimated reference ỹ_d(t) (Eq. 32)."""
-        return self.cost.reference(self.dy_minus_estimate, self.y_minus)
+        """The estimated reference ỹ_d(t) (Eq. 32); the same array until the impact model, the
+        initial state or the current trial changes."""
+        Phi, count, x0, e, ref = self._ref
+        if not (Phi is self.rls.Phi and count == self.rls.count and x0 is self.x0 and e is self.current):
+            ref = self.cost.reference(self.dy_minus_estimate, self.y_minus)
+            self._ref = (self.rls.Phi, self.rls.count, self.x0, self.current, ref)
+        return ref
 
     def _residual(self, e: Experiment, x0: np.ndarray | None = None) -> np.ndarray:
         """The 'lm' cost as ½|r|²: measured periodicity (about ``x0``, default the current initial
@@ -477,15 +485,24 @@ class ILCLearner:
         return np.concatenate([r_t, r_c, r_g, r_n, r_l, r_u])
 
     def _terms(self, e: Experiment, ref: np.ndarray | None = None) -> dict:
+        """The cost's terms of ``e`` under ``ref`` (default: the current reference); the last ones
+        are kept (an iteration scores its current trial under the reference its record used)."""
+        ref = self.reference() if ref is None else ref
+        if self._scored[0] is e and self._scored[1] is ref:
+            return dict(self._scored[2])
+        terms = self._score(e, ref)
+        self._scored = (e, ref, terms)
+        return dict(terms)
+
+    def _score(self, e: Experiment, ref: np.ndarray) -> dict:
         if self.s.optimizer == "terminal":
-            ref = self.reference() if ref is None else ref
             terms = self.cost.terms(e.ubar, e.y, ref, e.toe)
             r_t = self._terminal_residual(e, ref)
             terms["terminal"] = 0.5 * float(r_t @ r_t)
             terms["total"] += terms["terminal"]
             return terms
         if self.s.optimizer not in MEASURED:
-            return self.cost.terms(e.ubar, e.y, self.reference() if ref is None else ref, e.toe)
+            return self.cost.terms(e.ubar, e.y, ref, e.toe)
         r = self._residual(e)
         i = 2 * self.biped.nq
         j = i + int(self._win.sum())

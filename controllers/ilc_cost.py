@@ -134,8 +134,12 @@ class Cost:
         """∂_y Γ̂ (Eq. 22): ν1 Λ_y (y - y_d) + λ_h ν2 F dF/dh (∂h/∂y)ᵀ, samples (N+1, n); ``h`` as
         in ``terms``."""
         h = self.toe_height(y) if h is None else h
-        F, dF = penalty(h, self.w.h_d), penalty_slope(h, self.w.h_d)
-        return self._g_per * (y - y_d) + (self._g_clr * F * dF)[:, None] * self.toe_gradient(y)
+        w = self._g_clr * penalty(h, self.w.h_d) * penalty_slope(h, self.w.h_d)
+        g = self._g_per * (y - y_d)
+        on = np.flatnonzero(w)  # the clearance acts here (ν2's window, the toe below h_d)
+        if on.size:
+            g[on] += w[on, None] * self.toe_gradient(y[on])
+        return g
 
     def grad_u(self, ubar: np.ndarray) -> np.ndarray:
         """∂_ū Γ̂ = Λ_ū ū."""

@@ -31,7 +31,7 @@ class RLS:
     def update(self, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
         """Add one sample (X (n_in,), Y (n_out,)); returns the new Φ."""
         X, Y = np.asarray(X, dtype=float), np.asarray(Y, dtype=float)
-        if not (np.isfinite(X).all() and np.isfinite(Y).all()):
+        if not np.isfinite(X.sum() + Y.sum()):  # a NaN or an infinity anywhere
             raise PinbipedError("RLS sample has a non-finite entry")
         self.W = self.rho * self.W + X[:, None] * X
         gain = dgesv(self.W + self._alpha_I, X)[2]  # (W + αI)⁻¹ X (W symmetric; LAPACK's LU, as numpy's solve)
