@@ -119,7 +119,7 @@ class PDPlant:
         self.samples = int(samples)
         self.t = np.linspace(0.0, self.t1, self.samples + 1)
         self.P, self.c = cm.view_affine()  # θ = P q + c, for the vectorised loops below
-        self.Pinv, _ = cm.view_affine(inverse=True)
+        self.Pinv, self._d = cm.view_affine(inverse=True)  # q = P⁻¹ θ + d
         self.Kq, self.Kv = cm.view_gain(kp), cm.view_gain(kd)
         self._K = np.hstack([self.Kq, self.Kv])
         self._kp_c = self.kp * self.c  # the input's offset: the feed-forward is Pᵀ(ū - K_P c)
@@ -131,6 +131,8 @@ class PDPlant:
         self._model, self._data = cm.model, cm.new_data()  # the plant's own work data
         self._has_fall = biped.spec.guard.fall_frame is not None
         self._fall_height = biped.spec.guard.fall_height
+        self._no_fall = np.full(self.samples + 1, np.inf)  # the fall heights of a robot without a fall frame (shared, read-only)
+        self._no_fall.flags.writeable = False
 
     # ------------------------------------------------------------------ the experiment
     def run(self, x0, ubar) -> Experiment:
@@ -140,11 +142,9 @@ class PDPlant:
         ubar = np.asarray(ubar, dtype=float)
         if ubar.shape != (N + 1, n):
             raise PinbipedError(f"input must have shape {(N + 1, n)}, got {ubar.shape}")
-        if x0.shape != (2 * n,):
-            raise PinbipedError(f"initial state must be {2 * n} numbers (angles and rates), got shape {x0.shape}")
-        q, v = self._cm.from_view(x0)
-        tb = (ubar - self._kp_c) @ self.P  # Pᵀ(ū - K_P c), row per sample
-        return self._trials(q[:, None], v[:, None], tb[:, :, None], ubar[None], single=True)[0]
+        if x0.shape != (2 * n,) or not np.isfinite(x0).all():
+            raise PinbipedError(f"initial state must be {2 * n} finite numbers (angles and rates), got {x0.tolist()}")
+        return self._trials(x0[:, None], ubar[None], single=True)[0]
 
     def run_batch(self, x0, ubars) -> list[Experiment]:
         """Trials from the view state ``x0`` (2n,) or one per trial (B, 2n), with the inputs
@@ -155,24 +155,36 @@ class PDPlant:
         ubars = np.asarray(ubars, dtype=float)
         if ubars.ndim != 3 or ubars.shape[1:] != (N + 1, n):
             raise PinbipedError(f"inputs must have shape (B, {N + 1}, {n}), got {ubars.shape}")
-        x0 = np.broadcast_to(np.asarray(x0, dtype=float), (len(ubars), 2 * n))
-        qv = [self.biped.from_view(self.contact, x) for x in x0]
-        tb = np.einsum("bkj,ji->kib", ubars - self._kp_c, self.P)  # (N+1, nq, B)
-        qb, vb = np.column_stack([q for q, _ in qv]), np.column_stack([v for _, v in qv])
-        return self._trials(qb, vb, tb, ubars, single=False)
+        x0 = np.asarray(x0, dtype=float)
+        if x0.shape not in ((2 * n,), (len(ubars), 2 * n)) or not np.isfinite(x0).all():
+            raise PinbipedError(f"initial states must be {2 * n} finite numbers or one row of them per trial, got shape {x0.shape}")
+        return self._trials(np.broadcast_to(x0, (len(ubars), 2 * n)).T, ubars, single=False)
 
-    def _trials(self, q, v, tb, ubars, single: bool) -> list[Experiment]:
-        """The trials from pinned states (q, v) (nq, B) with feed-forward tables ``tb`` (N+1, nq, B):
-        on the compiled core when it is there (``options.engine`` 'auto'; 'python' runs the
-        reference below), the whole trial in C++ (the PD loop, the substep check, the records)."""
+    def _trials(self, X0, ubars, single: bool) -> list[Experiment]:
+        """The trials from view states X0 (2n, B) with inputs ``ubars`` (B, N+1, n): on the compiled
+        core when it is there (``options.engine`` 'auto'; 'python' runs the reference below), the
+        whole trial in C++ (the PD loop, the substep check, the records)."""
         if self.options.engine != "python" and core.available():
-            X0, tables = np.concatenate((q, v)), [tb[:, :, b] for b in range(tb.shape[2])]
             stride = max(1, self.samples // MODE_SAMPLES)
             sub, rows = core.plant_trials(
-                self.biped, self.contact, self.other, X0, tables, self._K, self.t1, self.sub, MAX_SUBSTEPS, single, RK4_DECAY, stride
+                self.biped,
+                self.contact,
+                X0,
+                list(ubars),
+                (self.Pinv, self._d),
+                self._kp_c,
+                self._K,
+                self.t1,
+                self.sub,
+                MAX_SUBSTEPS,
+                single,
+                RK4_DECAY,
+                stride,
             )
             self.sub = sub
-            return [self._compiled_record(row, u) for row, u in zip(rows, ubars)]
+            return [self._experiment(*row[:-1], ubar) for row, ubar in zip(rows, ubars)]
+        q, v = self._cm.from_view(X0)
+        tb = np.einsum("bkj,ji->kib", ubars - self._kp_c, self.P)  # Pᵀ(ū - K_P c): (N+1, nq, B)
         if single:
             Q, V = self._substeps(lambda sub: self._integrate(q[:, 0], v[:, 0], tb[:, :, 0], sub), lambda Q, V: (Q, V))
             return [self._record(Q, V, ubars[0])]
@@ -183,7 +195,7 @@ class PDPlant:
         """Integrate with ``sub`` RK4 steps per sample, from the last trial's ``sub``: doubled until
         RK4 damps every fast mode of the PD loop along the ``first`` trajectory (``RK4_DECAY``), and
         never lowered again, so that the trials a learner compares are integrated alike. ``sub``
-        is part of a checkpoint (the plant's state). (The Python reference of ``pd_damped`` in
+        is part of a checkpoint (the plant's state). (The Python reference of ``pd_check`` in
         ``src/core/plant.cpp``.)"""
         N, sub = self.samples, self.sub
         while True:
@@ -262,35 +274,29 @@ class PDPlant:
         """A Python-integrated trial's record (the reference of ``record_trial`` in ``src/core/plant.cpp``)."""
         y, dy = Q @ self.P.T + self.c, V @ self.P.T
         if not (np.all(np.isfinite(Q)) and np.all(np.isfinite(V))):
-            return self._experiment(y, dy, ubar, None, None, None, False, math.nan)
+            return self._experiment(y, dy, None, None, None, None, None, math.nan, False, ubar)
         res = impact(self.biped, self.contact, self.other, Q[-1], V[-1])
         x_post = self.biped.to_view(self.other, res.q_post, res.v_post)
-        return self._experiment(y, dy, ubar, self._cm.point_heights(Q.T), x_post, res.step_vector, res.valid, res.liftoff_velocity)
-
-    def _compiled_record(self, row, ubar: np.ndarray) -> Experiment:
-        """A compiled trial's record: ``core.plant_trials``' row."""
-        Y, Z, x_post, step_x, step_z, liftoff, valid, finite = row
-        y, dy = Y[:, : self.n], Y[:, self.n :]
-        if not finite:
-            return self._experiment(y, dy, ubar, None, None, None, False, math.nan)
-        return self._experiment(y, dy, ubar, Z.reshape(-1, self.samples + 1), x_post, np.array([step_x, step_z]), valid, liftoff)
-
-    def _experiment(self, y, dy, ubar, z, x_post, step, valid: bool, liftoff: float) -> Experiment:
-        """The ``Experiment`` of view samples (y, ẏ), point heights z (rows: the other contact,
-        then the fall frame) and the touchdown's post-impact view state, step and lift-off rate;
-        z None: the trial blew up."""
+        z = self._cm.point_heights(Q.T)
+        fall = z[-1] if self._has_fall else None
         n = self.n
-        if z is None:
-            bad, nan = np.full(self.samples + 1, np.nan), np.full(n, np.nan)
+        return self._experiment(y, dy, z[0], fall, x_post[:n], x_post[n:], res.step_vector, res.liftoff_velocity, res.valid, ubar)
+
+    def _experiment(self, y, dy, toe, fall, y_post, dy_post, step, liftoff: float, valid: bool, ubar) -> Experiment:
+        """The ``Experiment`` of view samples (y, ẏ), the swing contact's and the fall frame's
+        heights (fall None: the robot has no fall frame), the touchdown's post-impact view state,
+        step and lift-off rate; toe None: the trial blew up."""
+        if toe is None:
+            bad, nan = np.full(self.samples + 1, np.nan), np.full(self.n, np.nan)
             return Experiment(self.t, y, dy, ubar, bad, bad, nan, nan, np.full(2, np.nan), Status.NAN)
-        toe = z[0]
-        fall = z[-1] if self._has_fall else np.full(toe.shape, np.inf)
         status = Status.OK
-        if self._has_fall and fall.min() < self._fall_height:
+        if fall is None:
+            fall = self._no_fall
+        elif fall.min() < self._fall_height:
             status = Status.FELL
-        elif not valid:
+        if status == Status.OK and not valid:
             status = Status.INVALID_IMPACT
-        return Experiment(self.t, y, dy, ubar, toe, fall, x_post[:n], x_post[n:], step, status, liftoff)
+        return Experiment(self.t, y, dy, ubar, toe, fall, y_post, dy_post, step, status, liftoff)
 
     # ------------------------------------------------------------------ kinematics for the cost
     def toe_height_gradient(self, y: np.ndarray) -> np.ndarray:

@@ -254,9 +254,10 @@ def dgf_law(table, RinvBt_T, T, X0, XF, D, lands, kp, kd, u_eq, S: list, landing
 def plant_trials(
     biped,
     contact: int,
-    other: int,
     X0: np.ndarray,
-    tables: list[np.ndarray],
+    ubars: list[np.ndarray],
+    view_inverse: tuple[np.ndarray, np.ndarray],
+    kp_c: np.ndarray,
     K: np.ndarray,
     t1: float,
     sub: int,
@@ -266,20 +267,25 @@ def plant_trials(
     stride: int,
 ) -> tuple[int, list]:
     """The ILC plant's trials compiled (``controllers/ilc_plant.PDPlant``): RK4 under the PD law
-    τ = T(t) - K x from pinned states X0 (2n, B) with feed-forward tables (N+1, nq) [N m] over
-    [0, t1] [s], ``sub`` RK4 steps per sample doubled up to ``max_sub`` until RK4 damps the loop's
-    fast modes along the first trial (|R(hλ)| <= ``decay``, M frozen every ``stride`` samples);
-    ``single``: the one-trial blow-up test. (sub, per trial (Y, Z, x_post, step_x, step_z,
-    liftoff, valid, finite)): the states at the samples in the view, the point heights, the touchdown of
-    ``other`` at t1. The trials run on threads across the batch; a core the batch leaves idle
-    checks the first trial's modes while it runs."""
+    τ = Pᵀ(ū(t) - K_P c) - K x from view states X0 (2n, B) [rad, rad/s], pinned by
+    ``view_inverse`` (P⁻¹, d): q = P⁻¹ θ + d, with inputs ``ubars`` (N+1, n) [N m] (``kp_c`` = K_P c)
+    over [0, t1] [s], ``sub`` RK4 steps per sample doubled up to ``max_sub`` until RK4 damps the
+    loop's fast modes along the first trial (|R(hλ)| <= ``decay``, M frozen every ``stride``
+    samples); ``single``: the one-trial blow-up test. (sub, per trial (y, ẏ, toe, fall, y⁺, ẏ⁺,
+    step, liftoff, valid, finite)): the view at the samples, the swing contact's and the fall
+    frame's heights (None without one), the other contact's touchdown at t1 (None after a blow-up).
+    The trials run on threads across the batch; a core the batch leaves idle checks the first
+    trial's modes while it runs."""
+    Pinv, d = view_inverse
     return extension().plant_trials(
         _robot(biped),
         int(contact),
-        int(other),
         np.asarray(X0, dtype=float),
-        [np.asarray(t, dtype=float) for t in tables],
-        np.asarray(K, dtype=float),
+        [np.asarray(u, dtype=float) for u in ubars],
+        Pinv,
+        d,
+        kp_c,
+        K,
         float(t1),
         int(sub),
         int(max_sub),

@@ -229,14 +229,11 @@ def test_ilc_mode_check_beside_the_trial_decides_as_the_check_after_it(kneed):
     rng = np.random.default_rng(5)
     for kp, kd, scale, expect in ((400.0, 40.0, 2.0, None), (20.0, 6.0, 2.0, 1), (20.0, 6.0, 1e6, MAX_SUBSTEPS)):
         plant = PDPlant(kneed, [kp] * 5, [kd] * 5, 0.4, 80)
-        q, v = kneed.from_view(0, x0)
-        tables = [(rng.normal(0.0, scale, (81, 5)) - plant._kp_c) @ plant.P for _ in range(2)]
-        X0 = np.repeat(np.concatenate((q, v))[:, None], 2, axis=1)
+        ubars = [rng.normal(0.0, scale, (81, 5)) for _ in range(2)]
+        X0 = np.repeat(x0[:, None], 2, axis=1)
+        args = (plant.Pinv, plant._d, plant._kp_c, plant._K, 0.4, 1, MAX_SUBSTEPS)
         for B in (1, 2):
-            runs = [
-                ext.plant_trials(core._robot(kneed), 0, 1, X0[:, :B], tables[:B], plant._K, 0.4, 1, MAX_SUBSTEPS, B == 1, RK4_DECAY, 4, T)
-                for T in (1, 2, 3)
-            ]
+            runs = [ext.plant_trials(core._robot(kneed), 0, X0[:, :B], ubars[:B], *args, B == 1, RK4_DECAY, 4, T) for T in (1, 2, 3)]
             subs = {sub for sub, _ in runs}
             assert len(subs) == 1, (kp, B, subs)
             if expect is not None:
@@ -245,7 +242,7 @@ def test_ilc_mode_check_beside_the_trial_decides_as_the_check_after_it(kneed):
                 assert subs.pop() > 1
             for _, rows in runs[1:]:
                 for a, b in zip(rows, runs[0][1]):
-                    assert np.array_equal(a[0], b[0], equal_nan=True) and a[7] == b[7]
+                    assert np.array_equal(a[0], b[0], equal_nan=True) and np.array_equal(a[1], b[1], equal_nan=True) and a[-1] == b[-1]
 
 
 @needs_core

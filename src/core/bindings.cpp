@@ -151,12 +151,26 @@ std::shared_ptr<DGFLaw> dgf_law(const std::shared_ptr<DGFTable> &table, const Ma
   return law;
 }
 
-// The ILC plant's trials (PDPlant._trials, see plant.hpp): (sub, [(Y, Z, x_post, step_x, step_z,
-// liftoff, valid, finite)]).
-bp::tuple plant_trials_py(const Robot &r, int contact, int other, const MatrixXd &x0, const bp::list &tbs, const MatrixXd &K, double t1,
-                          int sub, int max_sub, bool single, double decay, int stride, int threads) {
-  std::vector<MatrixXd> tb(x0.cols());
-  for (std::size_t b = 0; b < tb.size(); ++b) tb[b] = bp::extract<MatrixXd>(tbs[b]);
+// The ILC plant's trials (PDPlant._trials, see plant.hpp; the other contact touches down) from view
+// states X0 (2n x B) with inputs
+// ubars ((N+1) x n each): pinned by q = Pinv theta + d, v = Pinv theta_dot, feed-forward tables
+// (ubar - kp_c) P. (sub, [(y, dy, toe, fall, y_post, dy_post, step, liftoff, valid, finite)]):
+// fall None without a fall frame.
+bp::tuple plant_trials_py(const Robot &r, int contact, const MatrixXd &X0, const bp::list &ubars, const MatrixXd &Pinv,
+                          const VectorXd &d, const VectorXd &kp_c, const MatrixXd &K, double t1, int sub, int max_sub, bool single, double decay,
+                          int stride, int threads) {
+  const Contact &cm = r.contacts[contact];
+  const int other = cm.others.at(0);  // a biped: the one other contact touches down
+  const Eigen::Index n = cm.view_P.rows(), B = X0.cols();
+  MatrixXd x0(2 * r.nq, B);
+  x0.topRows(r.nq).noalias() = Pinv * X0.topRows(n);
+  x0.topRows(r.nq).colwise() += d;
+  x0.bottomRows(r.nq).noalias() = Pinv * X0.bottomRows(n);
+  std::vector<MatrixXd> tb(B);
+  for (Eigen::Index b = 0; b < B; ++b) {
+    const MatrixXd u = bp::extract<MatrixXd>(ubars[b]);
+    tb[b].noalias() = (u.rowwise() - kp_c.transpose()) * cm.view_P;
+  }
   std::vector<Trial> out;
   {
     PyThreadState *save = PyEval_SaveThread();  // the trials touch no Python object
@@ -164,7 +178,17 @@ bp::tuple plant_trials_py(const Robot &r, int contact, int other, const MatrixXd
     PyEval_RestoreThread(save);
   }
   bp::list rows;
-  for (const Trial &t : out) rows.append(bp::make_tuple(t.Y, t.Z, t.x_post, t.step_x, t.step_z, t.liftoff, t.valid, t.finite));
+  for (const Trial &t : out) {
+    const MatrixXd y = t.Y.leftCols(n), dy = t.Y.rightCols(n);
+    if (!t.finite) {
+      rows.append(bp::make_tuple(y, dy, bp::object(), bp::object(), bp::object(), bp::object(), bp::object(), NAN, false, false));
+      continue;
+    }
+    const VectorXd toe = t.Z.row(0).transpose(), y_post = t.x_post.head(n), dy_post = t.x_post.tail(n);
+    const VectorXd step = (VectorXd(2) << t.step_x, t.step_z).finished();
+    const bp::object fall = r.guard.has_fall ? bp::object(VectorXd(t.Z.row(t.Z.rows() - 1).transpose())) : bp::object();
+    rows.append(bp::make_tuple(y, dy, toe, fall, y_post, dy_post, step, t.liftoff, t.valid, true));
+  }
   return bp::make_tuple(sub, rows);
 }
 

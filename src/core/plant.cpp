@@ -17,7 +17,7 @@ namespace {
 
 // tb: (N+1) x nq rows of the feed-forward torques at the samples; X: (N+1) x 2nq out.
 // `single`: the one-trial blow-up test (x.x >= 1e12), else the batch's (max |x| >= 1e6).
-// `rows` (if given): the count of X's rows written, published as they are (pd_damped follows it).
+// `rows` (if given): the count of X's rows written, published as they are (pd_check follows it).
 void pd_rollout(const pinocchio::Model &model, pinocchio::Data &data, const VectorXd &x0, const MatrixXd &tb, const MatrixXd &K,
                 double t1, int sub, bool single, MatrixXd &X, int how, std::atomic<int> *rows = nullptr) {
   const int N = static_cast<int>(tb.rows()) - 1, n = model.nq;
@@ -73,21 +73,30 @@ void pd_rollout(const pinocchio::Model &model, pinocchio::Data &data, const Vect
   }
 }
 
+// The mode check's samples claimed so far and whether one failed, shared by the threads checking.
+struct ModeCheck {
+  std::atomic<int> next{0};
+  std::atomic<bool> failed{false};
+};
+
 // Whether RK4 with step h damps every fast mode of the PD loop along the trial X ((N+1) x 2n):
 // the eigenvalues lambda of [[0, I], [-M^-1 Kq, -M^-1 Kv]] with M frozen at every `stride`-th
 // sample, each z = h lambda with |z| >= 1 amplified by |R(z)| <= decay (PDPlant._modes, _rk4_damps).
-// `rows` (if given): X is being written by pd_rollout on another thread; each sample is taken once
-// it is there (a non-finite one: not damped, as the caller's test of the rates would say).
-bool pd_damped(const pinocchio::Model &model, pinocchio::Data &data, const MatrixXd &X, const MatrixXd &K, int stride, double h,
-               double decay, const std::atomic<int> *rows = nullptr) {
+// Samples are claimed from `mc` until none is left or one fails (mc.failed), so that threads share
+// the check; `rows` (if given): X is being written by pd_rollout on another thread, and each sample
+// is taken once it is there. A non-finite sample fails (as the caller's test of the rates does).
+void pd_check(const pinocchio::Model &model, pinocchio::Data &data, const MatrixXd &X, const MatrixXd &K, int stride, double h,
+              double decay, ModeCheck &mc, const std::atomic<int> *rows = nullptr) {
   const int n = model.nq;
   MatrixXd A = MatrixXd::Zero(2 * n, 2 * n);
   A.topRightCorner(n, n).setIdentity();
   Eigen::EigenSolver<MatrixXd> es;
-  for (Eigen::Index k = 0; k < X.rows(); k += stride) {
-    if (rows) {
+  for (Eigen::Index k = static_cast<Eigen::Index>(mc.next++) * stride; k < X.rows() && !mc.failed; k = static_cast<Eigen::Index>(mc.next++) * stride) {
+    if (rows)
       while (rows->load(std::memory_order_acquire) <= k) std::this_thread::yield();
-      if (!X.row(k).allFinite()) return false;
+    if (!X.row(k).allFinite()) {
+      mc.failed = true;
+      return;
     }
     const VectorXd q = X.row(k).head(n).transpose();
     pinocchio::crba(model, data, CRef(q), pinocchio::Convention::LOCAL);
@@ -100,10 +109,12 @@ bool pd_damped(const pinocchio::Model &model, pinocchio::Data &data, const Matri
     for (Eigen::Index i = 0; i < es.eigenvalues().size(); ++i) {
       const std::complex<double> z = h * es.eigenvalues()[i];
       const std::complex<double> R = 1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)));
-      if (std::abs(z) >= 1.0 && !(std::abs(R) <= decay)) return false;
+      if (std::abs(z) >= 1.0 && !(std::abs(R) <= decay)) {
+        mc.failed = true;
+        return;
+      }
     }
   }
-  return true;
 }
 
 void record_trial(const Robot &r, Work &w, int c, int other, Trial &t) {
@@ -140,25 +151,29 @@ int plant_trials(const Robot &r, int contact, int other, const MatrixXd &x0, con
   while (true) {
     const double h = t1 / (N * sub);
     const MatrixXd &X = out[0].X;
-    bool damped = false;
-    if (sub < max_sub && B < threads) {  // a core would idle: it checks the first trial's modes as the trial runs
+    ModeCheck mc;
+    if (sub < max_sub && B < threads) {
+      // a core would idle: it checks the first trial's modes as the trial runs, and the trial's
+      // thread takes what is left when it ends (the helper may have been kept from running)
       std::atomic<int> rows{0};
       spread(r, B + 1, threads, [&](int b, Work &w) {
-        if (b == B)
-          damped = pd_damped(model, w.data[contact], X, K, stride, h, decay, &rows);
-        else
-          pd_rollout(model, w.data[contact], x0.col(b), tb[b], K, t1, sub, single, out[b].X, how, b == 0 ? &rows : nullptr);
+        if (b == B) {
+          pd_check(model, w.data[contact], X, K, stride, h, decay, mc, &rows);
+          return;
+        }
+        pd_rollout(model, w.data[contact], x0.col(b), tb[b], K, t1, sub, single, out[b].X, how, b == 0 ? &rows : nullptr);
+        if (b == 0) pd_check(model, w.data[contact], X, K, stride, h, decay, mc);
       });
     } else {
       spread(r, B, threads, [&](int b, Work &w) { pd_rollout(model, w.data[contact], x0.col(b), tb[b], K, t1, sub, single, out[b].X, how); });
       if (sub >= max_sub) break;
       if (X.rightCols(n).allFinite()) {
         std::unique_ptr<Work> w = r.take();
-        damped = pd_damped(model, w->data[contact], X, K, stride, h, decay);
+        pd_check(model, w->data[contact], X, K, stride, h, decay, mc);
         r.give(std::move(w));
       }
     }
-    if (sub >= max_sub || (X.rightCols(n).allFinite() && damped)) break;
+    if (sub >= max_sub || (X.rightCols(n).allFinite() && !mc.failed)) break;
     sub = std::min(2 * sub, max_sub);
   }
   spread(r, B, threads, [&](int b, Work &w) { record_trial(r, w, contact, other, out[b]); });
