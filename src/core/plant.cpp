@@ -15,6 +15,16 @@ namespace pbc {
 
 namespace {
 
+// A wait between two looks at another thread's progress: the CPU's spin-wait hint, which leaves a
+// core's shared resources to the thread being waited for (a yield is a system call each time).
+inline void pause() {
+#if defined(__x86_64__) || defined(__i386__)
+  for (int i = 0; i < 32; ++i) __builtin_ia32_pause();
+#else
+  std::this_thread::yield();
+#endif
+}
+
 // tb: (N+1) x nq rows of the feed-forward torques at the samples; X: (N+1) x 2nq out.
 // `single`: the one-trial blow-up test (x.x >= 1e12), else the batch's (max |x| >= 1e6).
 // `rows` (if given): the count of X's rows written, published as they are (pd_check follows it).
@@ -93,7 +103,7 @@ void pd_check(const pinocchio::Model &model, pinocchio::Data &data, const Matrix
   Eigen::EigenSolver<MatrixXd> es;
   for (Eigen::Index k = static_cast<Eigen::Index>(mc.next++) * stride; k < X.rows() && !mc.failed; k = static_cast<Eigen::Index>(mc.next++) * stride) {
     if (rows)
-      while (rows->load(std::memory_order_acquire) <= k) std::this_thread::yield();
+      while (rows->load(std::memory_order_acquire) <= k) pause();
     if (!X.row(k).allFinite()) {
       mc.failed = true;
       return;
