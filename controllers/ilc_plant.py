@@ -162,9 +162,13 @@ class PDPlant:
 
     def _trials(self, X0, ubars, single: bool) -> list[Experiment]:
         """The trials from view states X0 (2n, B) with inputs ``ubars`` (B, N+1, n): on the compiled
-        core when it is there (``options.engine`` 'auto'; 'python' runs the reference below), the
-        whole trial in C++ (the PD loop, the substep check, the records)."""
-        if self.options.engine != "python" and core.available():
+        core when it is there (``options.engine`` 'auto'; 'compiled' refuses to run without it;
+        'python' runs the reference below), the whole trial in C++ (the PD loop, the substep
+        check, the records)."""
+        compiled = self.options.engine != "python" and core.available()
+        if self.options.engine == "compiled" and not compiled:
+            raise PinbipedError("SimOptions(engine='compiled'): the ILC plant's compiled trial needs pinbiped._core, not built here")
+        if compiled:
             stride = max(1, self.samples // MODE_SAMPLES)
             sub, rows = core.plant_trials(
                 self.biped,

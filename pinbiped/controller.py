@@ -13,8 +13,6 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .errors import PinbipedError
-
 
 class Phase(NamedTuple):
     """Per-robot walking phase. contact: stance contact index (B,); step: steps completed (B,);
@@ -67,17 +65,6 @@ class Controller:
         return type(self).touchdown_window is not Controller.touchdown_window
 
 
-def _start_controller(value, name, arguments=None):
-    from . import validate
-
-    value = validate.controller(value, name)
-    if value is not None and not (callable(getattr(value, "initial_state", None)) and callable(getattr(value, "initial_contact", None))):
-        raise PinbipedError(
-            f"{name} must be None or a pinbiped Controller (with initial_state and initial_contact), got {type(value).__name__}"
-        )
-    return value
-
-
 def start_state(biped, ctrl: Controller | None, robot: int = 0) -> tuple[int, np.ndarray]:
     """(stance contact index, paper-coordinate state) a walk of ``ctrl`` starts from: the
     controller's own start and its contact when it has one, else the spec's [initial]. The CLI and
@@ -85,7 +72,7 @@ def start_state(biped, ctrl: Controller | None, robot: int = 0) -> tuple[int, np
     from . import validate
 
     validate.biped(biped)
-    _start_controller(ctrl, "ctrl")
+    validate.controller(ctrl, "ctrl")
     robot = validate.integer("robot", robot, 0)
     c, x = biped.default_state()
     x_ctrl = ctrl.initial_state(robot) if ctrl is not None else None

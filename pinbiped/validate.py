@@ -102,13 +102,23 @@ def biped(value: object, name: str = "biped", arguments=None) -> Biped:
     return value
 
 
+CONTROLLER_HOOKS = ("torque", "on_impact", "explain", "touchdown_window", "initial_state", "initial_contact", "compiled")
+
+
 def controller(value: object, name: str = "controller"):
-    """None (passive) or a controller: an object with ``torque``, ``on_impact`` and ``explain``."""
+    """None (passive) or a controller: the whole protocol the engines, the CLI and sweeps call
+    (``pinbiped.Controller``'s methods, ``CONTROLLER_HOOKS``, and its ``has_touchdown_window``),
+    checked here once rather than met as an AttributeError mid-walk."""
     if value is None:
         return None
-    missing = [m for m in ("torque", "on_impact", "explain") if not callable(getattr(value, m, None))]
+    missing = [m for m in CONTROLLER_HOOKS if not callable(getattr(value, m, None))]
+    if not isinstance(getattr(value, "has_touchdown_window", None), bool):
+        missing.append("has_touchdown_window")
     if missing:
-        raise PinbipedError(f"{name} must be None or a pinbiped.Controller, got {type(value).__name__} (no {', '.join(missing)})")
+        raise PinbipedError(
+            f"{name} must be None or a pinbiped.Controller (subclass it: its optional hooks have defaults),"
+            f" got {type(value).__name__} (no {', '.join(missing)})"
+        )
     return value
 
 

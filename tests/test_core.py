@@ -459,3 +459,36 @@ def test_dgf_replan_memory_is_per_robot_in_a_batch(dgf_plan):
     for c, p in zip(C, P):
         assert c.n_steps == 6
         assert_same_walk(c, p, tol=DGF_TOL)
+
+
+def test_a_controller_missing_a_hook_is_refused_at_entry_not_mid_walk(compass):
+    """A duck-typed law with torque, on_impact and explain only: the engines also call compiled,
+    touchdown_window and has_touchdown_window, so simulate refuses it up front and names them."""
+
+    class Bare:
+        def torque(self, t, q, v, phase):
+            return np.zeros_like(q)
+
+        def on_impact(self, robot, event):
+            pass
+
+        def explain(self, robot):
+            return None
+
+    for engine in ("auto", "python"):
+        with pytest.raises(PinbipedError, match="no touchdown_window, initial_state, initial_contact, compiled, has_touchdown_window"):
+            simulate(compass, Bare(), COMPASS_X0, steps=1, options=SimOptions(engine=engine))
+
+
+def test_ilc_plant_engine_compiled_refuses_without_the_core(kneed, monkeypatch):
+    """engine = 'compiled' on the ILC plant never falls back to the Python plant."""
+    from pinbiped.controllers.ilc_plant import PDPlant, plant_options
+
+    plant = PDPlant(kneed, [20.0] * 5, [6.0] * 5, 0.4, 80, options=plant_options(0.4, 80).but(engine="compiled"))
+    monkeypatch.setattr(core, "available", lambda: False)
+    x0 = np.array([0.0, -0.12, 0.12, -0.12, -0.12, 0.0, 2.5, 0.1, 4.5, -2.5])
+    with pytest.raises(PinbipedError, match="engine='compiled'"):
+        plant.run(x0, np.zeros((81, 5)))
+    auto = PDPlant(kneed, [20.0] * 5, [6.0] * 5, 0.4, 80).run(x0, np.zeros((81, 5)))  # 'auto' runs the Python plant
+    ref = PDPlant(kneed, [20.0] * 5, [6.0] * 5, 0.4, 80, options=plant_options(0.4, 80).but(engine="python")).run(x0, np.zeros((81, 5)))
+    assert np.array_equal(auto.y, ref.y) and auto.status == ref.status
