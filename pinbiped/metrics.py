@@ -96,6 +96,12 @@ def has_ankle_motor(biped: Biped) -> bool:
     return bool(biped.spec.ankle_actuated)
 
 
+def walking_speed(step_length: float, period: float, slope: float) -> float:
+    """Horizontal walking speed [m/s] of a step of ``step_length`` along a ground of ``slope``
+    [rad] taken in ``period`` [s]: cos(slope) x step_length / period (every speed pinbiped reports)."""
+    return float(np.cos(slope) * step_length / period)
+
+
 @validate.checked(traj=validate.instance(Trajectory, "a pinbiped Trajectory (from simulate)"), steps=validate.whole(0))
 def walked(traj: Trajectory, steps: int) -> bool:
     """The walk completed ``steps`` steps without a fall, an invalid impact or an error."""
@@ -178,13 +184,13 @@ def step_metrics(biped: Biped, traj: Trajectory) -> list[StepMetrics]:
             k_post, _ = _world_energy(biped, ev.contact_post, ev.q_post, ev.v_post, ev.stance_x)
         period = float(t[-1] - (traj.t[idx[0]]))
         strikes = [e for e in traj.joint_events if e.kind == "strike" and e.step == k]
-        dist = ev.step_length * cos_slope
+        dist = ev.step_length * cos_slope  # horizontal [m]
         gravity_work = float(P[0] - P[-1])
         out.append(
             StepMetrics(
                 period=period,
                 step_length=ev.step_length,
-                speed=dist / period,
+                speed=walking_speed(ev.step_length, period, traj.slope),
                 energy_start=float(K[0] + P[0]),
                 energy_pre=float(K[-1] + P[-1]),
                 kinetic_pre=float(K[-1]),
