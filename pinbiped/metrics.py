@@ -96,12 +96,6 @@ def has_ankle_motor(biped: Biped) -> bool:
     return bool(biped.spec.ankle_actuated)
 
 
-def walking_speed(step_length: float, period: float, slope: float) -> float:
-    """Horizontal walking speed [m/s] of a step of ``step_length`` along a ground of ``slope``
-    [rad] taken in ``period`` [s]: cos(slope) x step_length / period (every speed pinbiped reports)."""
-    return float(np.cos(slope) * step_length / period)
-
-
 @validate.checked(traj=validate.instance(Trajectory, "a pinbiped Trajectory (from simulate)"), steps=validate.whole(0))
 def walked(traj: Trajectory, steps: int) -> bool:
     """The walk completed ``steps`` steps without a fall, an invalid impact or an error."""
@@ -184,13 +178,13 @@ def step_metrics(biped: Biped, traj: Trajectory) -> list[StepMetrics]:
             k_post, _ = _world_energy(biped, ev.contact_post, ev.q_post, ev.v_post, ev.stance_x)
         period = float(t[-1] - (traj.t[idx[0]]))
         strikes = [e for e in traj.joint_events if e.kind == "strike" and e.step == k]
-        dist = ev.step_length * cos_slope  # horizontal [m]
+        dist = ev.step_length * cos_slope
         gravity_work = float(P[0] - P[-1])
         out.append(
             StepMetrics(
                 period=period,
                 step_length=ev.step_length,
-                speed=walking_speed(ev.step_length, period, traj.slope),
+                speed=dist / period,
                 energy_start=float(K[0] + P[0]),
                 energy_pre=float(K[-1] + P[-1]),
                 kinetic_pre=float(K[-1]),

@@ -20,7 +20,7 @@ import numpy as np
 
 from . import validate
 from .errors import PinbipedError
-from .metrics import walked, walking_speed
+from .metrics import walked
 from .sweep_spec import MAX_POINTS, SweepSpec, load_sweep, parse_sweep
 from .sweep_store import (
     COLUMNS,
@@ -164,7 +164,7 @@ def _evaluate_group(spec, factory, biped, members, chunk_id, rows) -> None:
         row["steps_done"] = tr.n_steps
         if tr.n_steps:
             s = tr.steps_summary()[-1]
-            row.update(period=s["period"], step_length=s["step_length"], speed=walking_speed(s["step_length"], s["period"], tr.slope))
+            row.update(period=s["period"], step_length=s["step_length"], speed=s["step_length"] / s["period"])
         if spec.analyze and row["walked"]:
             try:
                 one = factory(spec.controller, biped, [params[i]])

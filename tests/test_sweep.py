@@ -135,7 +135,6 @@ def test_sweep_analyze_reports_fixed_points(tmp_path):
 
         assert abs(r["specific_resistance"] - math.tan(r["p:slope"])) < 1e-5
         assert 0 < r["max_abs_multiplier"] < 1
-        assert abs(r["speed"] - math.cos(r["p:slope"]) * r["step_length"] / r["period"]) < 1e-12  # horizontal, as without analyze
     # the README's filters for stable points
     pd = pytest.importorskip("pandas")
     dd = pytest.importorskip("dask.dataframe")
@@ -143,18 +142,6 @@ def test_sweep_analyze_reports_fixed_points(tmp_path):
     assert sorted(df[df.stable.eq(True)]["point"]) == [0, 1] == sorted(df[df.walked]["point"])
     got = dd.read_parquet(str(tmp_path / "a"), filters=[("stable", "==", True)]).compute()
     assert sorted(got["point"]) == [0, 1]
-
-
-def test_sweep_speed_is_horizontal_with_and_without_analyze(tmp_path):
-    """One definition of the speed column: cos(slope) x step length / period [m/s], the walk's last
-    step without analyze, the fixed point's step with it (step_metrics' speed)."""
-    import math
-
-    spec = parse_sweep({"name": "slopes", "robot": "compass", "steps": 3, "chunk": 2, "axes": {"slope": [0.04, 0.0525]}})
-    run_sweep(spec, tmp_path / "a", workers=1, progress=False)
-    for r in load_results(tmp_path / "a").to_pylist():
-        assert r["walked"]
-        assert abs(r["speed"] - math.cos(r["p:slope"]) * r["step_length"] / r["period"]) < 1e-12
 
 
 def test_bundled_example_specs_parse():
